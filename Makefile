@@ -1,0 +1,24 @@
+# Each target sets up .venv on first use (or when pyproject.toml changes).
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+
+.PHONY: report test test-slow bench clean
+
+$(BIN)/.installed: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -e '.[test]'
+	touch $@
+
+report: $(BIN)/.installed       ## the main job: the validation report in ./report
+	$(BIN)/isdref report --out report
+
+test: $(BIN)/.installed         ## the default test run (< 10 min)
+	$(BIN)/python -m pytest -q
+
+test-slow: $(BIN)/.installed    ## the long checks marked slow
+	$(BIN)/python -m pytest -q -m slow
+
+clean:
+	rm -rf $(VENV) report

@@ -1,0 +1,80 @@
+"""The paper's data, loaded from ``validation/paper/*.toml`` (one place, with provenance).
+
+Every number the suite takes from Wang et al. 2024 comes through this module. Each
+entry in the files says whether it is printed in the paper, derived from printed
+values, or an interpretation (see ``../shared/paper/DIGEST.md``).
+"""
+from __future__ import annotations
+
+import functools
+import tomllib
+from pathlib import Path
+
+DATA_DIR = Path(__file__).resolve().parents[1] / "validation" / "paper"
+K1_READINGS = ("constraint_line", "prose")
+
+
+@functools.cache
+def _load(name):
+    with open(DATA_DIR / f"{name}.toml", "rb") as f:
+        return tomllib.load(f)
+
+
+def table1():
+    """Table 1 entries: ``{name: {'value', 'unit', 'meaning', 'provenance', 'source'}}``."""
+    return _load("table1")
+
+
+def table2():
+    """Table 2 rows ``{'S0'..'S4': {'params', 'J1', 'J2', 'J3', ...}}``."""
+    return _load("table2")
+
+
+def constraints():
+    """Constraint entries J1_max, J2_max, J3_max (eq. 23) with provenance."""
+    return _load("constraints")["constraints"]
+
+
+def bounds(k1_reading="constraint_line"):
+    """Parameter bounds of eq. 24 as ``{name: (low, high)}``.
+
+    Parameters
+    ----------
+    k1_reading : {'constraint_line', 'prose'}
+        Which of the paper's two k1 ranges to use: [10000, 25000] N/m from the
+        constraint line or [15000, 25000] N/m from the prose.
+    """
+    raw = _load("constraints")["bounds"]
+    out = {k: tuple(v) for k, v in raw.items() if k != "k1"}
+    out["k1"] = tuple(raw["k1"][k1_reading])
+    return out
+
+
+def claims():
+    """Claims C1-C7 (DIGEST section 7)."""
+    return _load("claims")
+
+
+def vehicle():
+    """Quarter-car constants in SI units: ms, mu (kg), kt (N/m)."""
+    t = table1()
+    return {name: t[name]["value"] for name in ("ms", "mu", "kt")}
+
+
+def default_params(structure):
+    """The paper's parameter values for a structure (Table 2; c from Table 1).
+
+    Parameters
+    ----------
+    structure : str
+        'S0' ... 'S4'.
+
+    Returns
+    -------
+    dict
+        Values for every name in the structure's parameter list; the fixed damper
+        ``c`` of the passive/linear runs is Table 1's C = 1000 N s/m.
+    """
+    p = dict(table2()[structure]["params"])
+    p.setdefault("c", table1()["c"]["value"])
+    return p

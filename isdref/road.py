@@ -1,0 +1,161 @@
+"""Random road input: filtered white noise (paper eq. 14) and ISO 8608 grades.
+
+The road elevation z_r(t) obeys the Ornstein-Uhlenbeck equation
+
+    z_r'(t) = -omega_c z_r(t) + g w(t)                                     # eq. 14
+
+with omega_c = cutoff_coeff * u (rad/s), g = gain_coeff * sqrt(Gq(n0) * u) and
+w(t) unit-intensity Gaussian white noise (E[w(t) w(t')] = delta(t - t')).
+
+Defaults (DIGEST section 4): cutoff_coeff = 0.111 1/m as printed in eq. 14, and the
+standard gain of this literature, gain_coeff = 2 pi n0 with n0 = 0.1 1/m. The literal
+reading of the printed coefficients is ``gain_coeff = 0.111 * 40`` (:data:`LITERAL_GAIN`).
+
+Spectra: two-sided in angular frequency, S(omega) = g^2 / (omega_c^2 + omega^2)
+(m^2 s/rad); one-sided in hertz, G(f) = 2 S(2 pi f) (m^2/Hz).
+Variance: g^2 / (2 omega_c).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.signal import lfilter
+
+from .errors import IsdrefError
+
+GRADES = {g: 16e-6 * 4.0**i for i, g in enumerate("ABCDEFGH")}   # Gq(n0), m^3 (ISO 8608)
+PAPER_CUTOFF = 0.111                                             # 1/m, eq. 14 as printed
+STANDARD_GAIN = 2.0 * math.pi * 0.1                              # 2 pi n0, 1/m
+LITERAL_GAIN = 0.111 * 40.0                                      # eq. 14 read literally
+
+
+def _check_positive(name, value):
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise IsdrefError(f"road {name} must be a positive finite number, got {value!r}")
+
+
+@dataclass(frozen=True)
+class Road:
+    """Filtered-white-noise road (eq. 14).
+
+    Parameters
+    ----------
+    grade : str
+        ISO 8608 grade 'A' ... 'H' (sets Gq(n0) unless `gq` is given).
+    speed : float
+        Vehicle speed u in m/s.
+    cutoff_coeff : float
+        omega_c / u in 1/m.
+    gain_coeff : float
+        g / sqrt(Gq u) in 1/m.
+    gq : float or None
+        Road roughness coefficient Gq(n0) in m^3, overriding the grade's.
+    """
+
+    grade: str = "C"
+    speed: float = 20.0
+    cutoff_coeff: float = PAPER_CUTOFF
+    gain_coeff: float = STANDARD_GAIN
+    gq: float | None = None
+
+    def __post_init__(self):
+        grade = str(self.grade).upper()
+        if grade not in GRADES:
+            raise IsdrefError(f"unknown road grade {self.grade!r}; choose one of A..H")
+        object.__setattr__(self, "grade", grade)
+        _check_positive("speed", self.speed)
+        _check_positive("cutoff_coeff", self.cutoff_coeff)
+        _check_positive("gain_coeff", self.gain_coeff)
+        if self.gq is not None:
+            _check_positive("gq", self.gq)
+
+    @property
+    def roughness(self):
+        """Gq(n0) in m^3."""
+        return GRADES[self.grade] if self.gq is None else self.gq
+
+    @property
+    def omega_c(self):
+        """Cut-off angular frequency omega_c = cutoff_coeff * u in rad/s (eq. 14)."""
+        return self.cutoff_coeff * self.speed
+
+    @property
+    def gain(self):
+        """White-noise gain g = gain_coeff * sqrt(Gq u) in m / sqrt(s) (eq. 14)."""
+        return self.gain_coeff * math.sqrt(self.roughness * self.speed)
+
+    @property
+    def variance(self):
+        """Stationary variance of z_r in m^2."""
+        return self.gain**2 / (2.0 * self.omega_c)
+
+    def psd(self, f_hz):
+        """One-sided PSD G(f) of z_r in m^2/Hz at frequencies `f_hz`."""
+        w = 2.0 * np.pi * np.asarray(f_hz, dtype=float)
+        return 2.0 * self.gain**2 / (self.omega_c**2 + w**2)
+
+    def sampled_psd(self, f_hz, dt):
+        """One-sided PSD in m^2/Hz of the sampled path (exact AR(1), aliasing included).
+
+        Parameters
+        ----------
+        f_hz : array_like
+            Frequencies below the Nyquist frequency 1/(2 dt).
+        dt : float
+            Sample interval in s.
+        """
+        phi, sd = self.ou_step(dt)
+        z = np.exp(-2j * np.pi * np.asarray(f_hz, dtype=float) * dt)
+        return 2.0 * dt * sd**2 / np.abs(1.0 - phi * z) ** 2
+
+    def ou_step(self, dt):
+        """Exact Ornstein-Uhlenbeck step: z[k+1] = phi z[k] + sd * xi[k], xi ~ N(0, 1).
+
+        Returns
+        -------
+        phi : float
+            exp(-omega_c dt).
+        sd : float
+            Standard deviation of the step's noise in m.
+        """
+        _check_positive("dt", dt)
+        phi = math.exp(-self.omega_c * dt)
+        return phi, self.gain * math.sqrt(-math.expm1(-2.0 * self.omega_c * dt)
+                                          / (2.0 * self.omega_c))
+
+    def sample(self, n_steps, dt, rng):
+        """A sample path z_r[0..n_steps] in m at t_k = k dt, started stationary.
+
+        The path is drawn from `rng` as one stationary start followed by
+        `n_steps` exact steps; drawing it in consecutive pieces with
+        :class:`RoadStream` gives the same numbers.
+
+        Parameters
+        ----------
+        n_steps : int
+        dt : float
+            Step in s.
+        rng : numpy.random.Generator
+        """
+        return RoadStream(self, dt, rng).take(n_steps, include_start=True)
+
+
+class RoadStream:
+    """A road sample path generated piece by piece (constant memory)."""
+
+    def __init__(self, road, dt, rng):
+        self.phi, self.sd = road.ou_step(dt)
+        self.rng = rng
+        self.z = math.sqrt(road.variance) * rng.standard_normal()
+
+    def take(self, n_steps, include_start=False):
+        """The next `n_steps` samples (preceded by the current one if asked)."""
+        xi = self.rng.standard_normal(n_steps)
+        out = np.empty(n_steps + 1)
+        out[0] = self.z
+        # z[k+1] = phi z[k] + sd xi[k], run as a first-order recursive filter
+        out[1:], _ = lfilter([self.sd], [1.0, -self.phi], xi, zi=[self.phi * self.z])
+        self.z = out[-1]
+        return out if include_start else out[1:]

@@ -1,0 +1,75 @@
+"""The ``isdref`` command as a user runs it (subprocess)."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+from isdref import linear, quartercar
+from isdref.road import Road
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "isdref.cli", *args],
+                          capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.parametrize("name", ["S0", "S1", "S2", "S3", "S4"])
+def test_linear_json_every_structure(name):
+    out = run("linear", name, "--json")
+    assert out.returncode == 0, out.stderr
+    res = json.loads(out.stdout)
+    assert {"J1", "J2", "J3", "stable", "min_damping_ratio", "parameters", "road"} <= set(res)
+    exact = linear.stationary_rms(quartercar.build(name), 1000.0, Road())
+    assert res["J1"] == exact["J1"] and res["J3"] == exact["J3"]
+    assert res["parameters"]["c"] == 1000.0
+
+
+def test_linear_human_output_and_options():
+    out = run("linear", "S2", "--set", "b=10", "--damping", "1500", "--grade", "d",
+              "--speed", "25")
+    assert out.returncode == 0, out.stderr
+    assert "J1  RMS body acceleration" in out.stdout
+    res = json.loads(run("linear", "S2", "--set", "b=10", "--damping", "1500", "--grade", "D",
+                         "--speed", "25", "--json").stdout)
+    assert res["parameters"]["b"] == 10 and res["damping"] == 1500
+    assert res["road"]["grade"] == "D" and res["road"]["speed"] == 25
+
+
+def test_s2_warns_not_stationary():
+    out = run("linear", "S2")
+    assert "no finite simulation approaches it" in out.stdout
+
+
+@pytest.mark.parametrize("args, message", [
+    (("linear", "S9"), "unknown structure"),
+    (("linear", "S1", "--set", "zeta=3"), "unknown parameter"),
+    (("linear", "S1", "--set", "b=-1"), ">= 0"),
+    (("linear", "S1", "--set", "b=nan"), "finite"),
+    (("linear", "S1", "--set", "b=inf"), "finite"),
+    (("linear", "S1", "--set", "b"), "malformed --set"),
+    (("linear", "S1", "--set", "b=abc"), "not a number"),
+    (("linear", "S1", "--set", "cmin=5000", "--set", "cmax=100"), "cmin"),
+    (("linear", "S1", "--set", "ms=0"), "> 0"),
+    (("linear", "S1", "--grade", "Q"), "grade"),
+    (("linear", "S1", "--speed", "-2"), "speed"),
+    (("linear", "S1", "--damping", "nan"), "damping"),
+    (("frobnicate",), "invalid choice"),
+])
+def test_bad_input_is_one_line_exit_2(args, message):
+    out = run(*args)
+    assert out.returncode == 2
+    assert out.stdout == ""
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("isdref: error:")
+    assert message in lines[0]
+    assert "Traceback" not in out.stderr
+
+
+def test_report_is_written_atomically(tmp_path):
+    out = run("report", "--out", str(tmp_path / "rep"))
+    assert out.returncode == 0, out.stderr
+    res = json.loads((tmp_path / "rep" / "results.json").read_text())
+    assert [r["structure"] for r in res["linear"]] == ["S0", "S1", "S2", "S3", "S4"]
+    assert "Interpretations" in (tmp_path / "rep" / "report.md").read_text()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["rep"]     # no temp folder left

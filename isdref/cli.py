@@ -10,7 +10,7 @@ import json
 import math
 import sys
 
-from . import linear, networks
+from . import controllers, engine, linear, networks, quartercar
 from .errors import IsdrefError
 from .road import GRADES, Road
 
@@ -97,6 +97,83 @@ def _cmd_linear(args):
         _print_linear(res)
 
 
+def _weak_mode(car, law):
+    """The least-damped linear mode over the damper settings a law can use."""
+    settings = [car.params["c"]] if law == "passive" else [car.params["cmin"], car.params["cmax"]]
+    worst = max((linear.modes(car, c) for c in settings), key=lambda m: m.min_damping_ratio)
+    if worst.min_damping_ratio >= linear.STATIONARY_DAMPING:
+        return None
+    return {"damping_ratio": worst.min_damping_ratio, "freq_hz": worst.min_damping_freq_hz,
+            "settings": settings}
+
+
+def _cmd_simulate(args):
+    structure = networks.get_structure(args.structure)
+    law = args.controller or ("pdd" if structure.semi_active else "passive")
+    values = _parse_set(args.set)
+    if args.damping is not None:
+        values["c"] = args.damping
+    seeds = list(range(args.seeds)) if args.seeds is not None else [args.seed]
+    road = Road(grade=args.grade, speed=args.speed)
+    options = {"s1_loop": args.s1_loop, "update": args.update}
+    res = engine.simulate(structure.name, values, law, seeds, args.duration, args.dt, road,
+                          warmup=args.warmup, progress=True, **options)
+    car = quartercar.build(structure.name, values)
+    out = {"structure": structure.name, "controller": law, **engine.summarize(res),
+           "weak_mode": _weak_mode(car, law), "seeds": seeds, "duration": args.duration,
+           "dt": args.dt, "warmup": args.warmup, "options": options,
+           "parameters": car.params,
+           "road": {"grade": road.grade, "speed": road.speed, "gq": road.roughness}}
+    if args.json:
+        print(json.dumps(out))
+    else:
+        _print_simulate(out)
+
+
+def _print_simulate(out):
+    n = len(out["seeds"])
+    print(f"{out['structure']} with {out['controller']}: {n} seed(s) x {out['duration']:g} s, "
+          f"dt = {out['dt']:g} s, road grade {out['road']['grade']} at {out['road']['speed']:g} m/s")
+    units = {"J1": "m/s^2", "J2": "m", "J3": "N"}
+    names = {"J1": "RMS body acceleration", "J2": "RMS working space",
+             "J3": "RMS dynamic tire load"}
+    for k in ("J1", "J2", "J3"):
+        band = f"   5-95 %: [{out['band'][k][0]:.5g}, {out['band'][k][1]:.5g}]" if n > 1 else ""
+        print(f"  {k}  {names[k]:24s} {out[k]:11.5g} {units[k]:6s}{band}")
+    st = out["controller_stats"]
+    print(f"  damper: {100 * st['frac_at_cmin']:.1f} % at cmin, {100 * st['frac_between']:.1f} % "
+          f"between, {100 * st['frac_at_cmax']:.1f} % at cmax; {st['switches_per_s']:.3g} "
+          f"switches/s; RMS jerk {st['jerk_rms']:.4g} m/s^3")
+    print(f"  growth (RMS body acc., 2nd half / 1st half): {out['growth']:.3f}")
+    if out["weak_mode"]:
+        w = out["weak_mode"]
+        settle = 1.0 / (2 * 3.141592653589793 * w["freq_hz"] * w["damping_ratio"])
+        print(f"  warning: a mode at {w['freq_hz']:.3g} Hz has a damping ratio of at most "
+              f"{w['damping_ratio']:.2g} at every damper setting {w['settings']} (time constant "
+              f"~{settle:.2g} s): where it is excited, the RMS grows with duration instead of "
+              f"settling; see the growth ratio above")
+
+
+def _positive_int(text):
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if v <= 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 1")
+    return v
+
+
+def _seed(text):
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
+    return v
+
+
 def _cmd_report(args):
     from . import report
     path = report.write(args.out)
@@ -113,6 +190,25 @@ def make_parser():
     p.add_argument("--damping", type=_finite_nonneg, metavar="C",
                    help="fixed damper in N s/m (default: c = 1000)")
     p.set_defaults(func=_cmd_linear)
+    p = sub.add_parser("simulate", help="time-domain simulation with a damping law")
+    _add_model_args(p)
+    p.add_argument("--controller", choices=controllers.LAWS,
+                   help="damping law (default: pdd for S1-S4, passive for S0)")
+    p.add_argument("--damping", type=_finite_nonneg, metavar="C",
+                   help="fixed damper of the passive law in N s/m (default: c = 1000)")
+    p.add_argument("--duration", type=_positive, default=100.0, help="simulated time in s (100)")
+    p.add_argument("--dt", type=_positive, default=1e-3, help="RK4 step in s (0.001)")
+    p.add_argument("--warmup", type=_finite_nonneg, default=0.0,
+                   help="initial seconds left out of the RMS (0)")
+    seeds = p.add_mutually_exclusive_group()
+    seeds.add_argument("--seed", type=_seed, default=0, help="road seed (0)")
+    seeds.add_argument("--seeds", type=_positive_int, metavar="N",
+                       help="run seeds 0..N-1 as one batch")
+    p.add_argument("--s1-loop", choices=controllers.S1_LOOP, default="exact",
+                   help="S1's algebraic loop in the PDD law (exact)")
+    p.add_argument("--update", choices=controllers.UPDATES, default="stage",
+                   help="evaluate the law per RK4 stage or per step (stage)")
+    p.set_defaults(func=_cmd_simulate)
     p = sub.add_parser("report", help="write the validation report")
     p.add_argument("--out", default="report", help="output folder (default: ./report)")
     p.set_defaults(func=_cmd_report)

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import control
 import numpy as np
+from scipy.linalg import expm
 
 from .networks import describe
 from .quartercar import OUTPUTS, build
@@ -192,3 +193,70 @@ def summary(structure, values, damping, road):
         "road": {"grade": road.grade, "speed": road.speed, "gq": road.roughness,
                  "omega_c": road.omega_c, "gain": road.gain},
     }
+
+
+def path_response(car, c, z, dt):
+    """Exact response of the linear model to a piecewise-linear road path.
+
+    The road is z[k] at t_k = k dt, linear in between (the input the engines see);
+    the state is propagated with the exact first-order-hold discretization
+    x[k+1] = Phi x[k] + G0 z[k] + G1 (z[k+1] - z[k]) / dt. The car starts at rest
+    with every coordinate at z[0] (springs unstretched), as in the engines.
+
+    Parameters
+    ----------
+    car : quartercar.QuarterCar
+    c : float
+        Fixed damper in N s/m.
+    z : ndarray, (N + 1,)
+        Road samples in m.
+    dt : float
+        Sample interval in s.
+
+    Returns
+    -------
+    ndarray, (3, N)
+        Body acceleration, working space and tire load at t_0 .. t_{N-1}.
+    """
+    A, B = car.dynamics(c)
+    Cy, Dy = car.output_matrices(c)
+    n = A.shape[0]
+    E = np.zeros((n + 2, n + 2))
+    E[:n, :n], E[:n, n], E[n, n + 1] = A, B[:, 0], 1.0
+    F = expm(E * dt)
+    Phi, G0, G1 = F[:n, :n], F[:n, n], F[:n, n + 1]
+    x = np.zeros(n)
+    x[:car.n_coords] = z[0]
+    X = np.empty((len(z) - 1, n))
+    slope = np.diff(z) / dt
+    for k in range(len(z) - 1):
+        X[k] = x
+        x = Phi @ x + G0 * z[k] + G1 * slope[k]
+    return Cy @ X.T + Dy @ z[None, :-1]
+
+
+def rms_standard_error(car, c, road, duration):
+    """Standard error of J1-J3 estimated from one stationary run of `duration` s.
+
+    For a Gaussian stationary output y with autocovariance R, the time average of
+    y^2 over T has variance ~ (4/T) int_0^inf R(tau)^2 dtau (T >> correlation
+    time). With R(tau) = C e^{A tau} P C^T the integral is exact in closed form
+    (Kronecker sum), and s.e.(J) = s.e.(J^2) / (2 J).
+
+    Returns
+    -------
+    dict
+        Standard errors of ``J1`` (m/s^2), ``J2`` (m), ``J3`` (N).
+    """
+    sys = noise_to_outputs(car, c, road)
+    A, C = sys.A, sys.C
+    P = control.lyap(A, sys.B @ sys.B.T)
+    n = A.shape[0]
+    AA = np.kron(A, np.eye(n)) + np.kron(np.eye(n), A)
+    out = {}
+    for i, key in enumerate(("J1", "J2", "J3")):
+        g = P @ C[i]
+        integral = -np.kron(C[i], C[i]) @ np.linalg.solve(AA, np.kron(g, g))
+        var_j2 = 4.0 * integral / duration
+        out[key] = float(np.sqrt(var_j2) / (2.0 * np.sqrt(C[i] @ g)))
+    return out

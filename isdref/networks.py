@@ -310,9 +310,8 @@ class Structure:
 
     @property
     def params(self):
-        """All parameter names, in Table 2 order."""
-        control_params = ("cmin", "cmax") if self.semi_active else ()
-        return ("k1",) + self.network_params + ("c",) + control_params
+        """All parameter names: k1, the network's, the fixed damper c, cmin, cmax."""
+        return ("k1",) + self.network_params + ("c", "cmin", "cmax")
 
     def network(self, p):
         """The intermediate network T(s) built from parameter values `p` (dict)."""

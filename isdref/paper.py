@@ -73,8 +73,11 @@ def default_params(structure):
     -------
     dict
         Values for every name in the structure's parameter list; the fixed damper
-        ``c`` of the passive/linear runs is Table 1's C = 1000 N s/m.
+        ``c`` of the passive/linear runs is Table 1's C = 1000 N s/m, and S0's
+        damping range is [c, c] (a semi-active law on S0 needs cmin/cmax set).
     """
     p = dict(table2()[structure]["params"])
     p.setdefault("c", table1()["c"]["value"])
+    p.setdefault("cmin", p["c"])
+    p.setdefault("cmax", p["c"])
     return p

@@ -70,7 +70,7 @@ def check_params(structure, values):
     for name in VEHICLE_PARAMS:
         if out[name] <= 0:
             raise IsdrefError(f"parameter {name} must be > 0, got {out[name]!r}")
-    if structure.semi_active and out["cmin"] > out["cmax"]:
+    if out["cmin"] > out["cmax"]:
         raise IsdrefError(f"cmin ({out['cmin']:g}) must not exceed cmax ({out['cmax']:g})")
     return out
 

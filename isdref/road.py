@@ -20,8 +20,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
-from scipy.signal import lfilter
 
 from .errors import IsdrefError
 
@@ -142,20 +142,43 @@ class Road:
         return RoadStream(self, dt, rng).take(n_steps, include_start=True)
 
 
+@numba.njit(cache=True)
+def _ou_fill(z, phi, sd, xi, out):
+    """out[k] = phi out[k-1] + sd xi[k] from out[-1] = z: exact OU steps (eq. 14)."""
+    for k in range(xi.shape[0]):
+        z = phi * z + sd * xi[k]
+        out[k] = z
+    return z
+
+
 class RoadStream:
-    """A road sample path generated piece by piece (constant memory)."""
+    """A road sample path generated piece by piece (constant memory).
+
+    Every engine draws its road through this class, so the same seed gives the
+    same path, bit for bit, everywhere.
+    """
 
     def __init__(self, road, dt, rng):
         self.phi, self.sd = road.ou_step(dt)
         self.rng = rng
         self.z = math.sqrt(road.variance) * rng.standard_normal()
 
-    def take(self, n_steps, include_start=False):
-        """The next `n_steps` samples (preceded by the current one if asked)."""
-        xi = self.rng.standard_normal(n_steps)
-        out = np.empty(n_steps + 1)
-        out[0] = self.z
-        # z[k+1] = phi z[k] + sd xi[k], run as a first-order recursive filter
-        out[1:], _ = lfilter([self.sd], [1.0, -self.phi], xi, zi=[self.phi * self.z])
-        self.z = out[-1]
-        return out if include_start else out[1:]
+    def take(self, n_steps, include_start=False, out=None):
+        """The next `n_steps` samples (preceded by the current one if asked).
+
+        Parameters
+        ----------
+        n_steps : int
+        include_start : bool
+            Prepend the current sample (the path's start when nothing was taken).
+        out : ndarray, optional
+            Array of the result's length to fill in place.
+        """
+        size = n_steps + 1 if include_start else n_steps
+        out = np.empty(size) if out is None else out
+        if include_start:
+            out[0] = self.z
+        body = out[1:] if include_start else out
+        self.rng.standard_normal(out=body)                 # xi, overwritten in place
+        self.z = _ou_fill(self.z, self.phi, self.sd, body, body)
+        return out

@@ -73,3 +73,45 @@ def test_report_is_written_atomically(tmp_path):
     assert [r["structure"] for r in res["linear"]] == ["S0", "S1", "S2", "S3", "S4"]
     assert "Interpretations" in (tmp_path / "rep" / "report.md").read_text()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["rep"]     # no temp folder left
+
+
+def test_simulate_json_with_band():
+    out = run("simulate", "S4", "--seeds", "4", "--duration", "10", "--json")
+    assert out.returncode == 0, out.stderr
+    res = json.loads(out.stdout)
+    assert res["controller"] == "pdd" and res["seeds"] == [0, 1, 2, 3]
+    for k in ("J1", "J2", "J3"):
+        lo, hi = res["band"][k]
+        assert lo <= res[k] <= hi
+    assert {"frac_at_cmin", "frac_between", "frac_at_cmax", "switches_per_s",
+            "jerk_rms"} <= set(res["controller_stats"])
+    assert res["weak_mode"]["freq_hz"] == pytest.approx(0.171, abs=1e-3)   # k4 = 5 N/m
+
+
+def test_simulate_defaults_and_human_output():
+    out = run("simulate", "S0", "--duration", "5")
+    assert out.returncode == 0, out.stderr
+    assert "S0 with passive" in out.stdout and "J1" in out.stdout
+    assert "warning" not in out.stdout
+    out = run("simulate", "S1", "--controller", "sh-add", "--duration", "5", "--seed", "3",
+              "--s1-loop", "lagged", "--update", "step", "--json")
+    res = json.loads(out.stdout)
+    assert res["seeds"] == [3] and res["options"] == {"s1_loop": "lagged", "update": "step"}
+
+
+@pytest.mark.parametrize("args, message", [
+    (("simulate", "S1", "--controller", "lqr"), "invalid choice"),
+    (("simulate", "S1", "--duration", "0"), "> 0"),
+    (("simulate", "S1", "--dt", "-1"), "dt"),
+    (("simulate", "S1", "--seeds", "0"), ">= 1"),
+    (("simulate", "S1", "--seed", "-4"), ">= 0"),
+    (("simulate", "S1", "--seed", "1", "--seeds", "2"), "not allowed"),
+    (("simulate", "S1", "--warmup", "200"), "warmup"),
+    (("simulate", "S1", "--set", "cmin=9000", "--set", "cmax=10"), "cmin"),
+    (("simulate", "S0", "--dt", "0.05", "--duration", "30"), "blew up"),
+])
+def test_simulate_bad_input(args, message):
+    out = run(*args)
+    assert out.returncode == 2, out.stdout
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0] and "Traceback" not in out.stderr

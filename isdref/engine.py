@@ -1,0 +1,448 @@
+"""Fast time-domain engine: fixed-step RK4 of eq. 1 with a semi-active damper law,
+batched over parameter sets x road seeds in one compiled (numba) kernel.
+
+Time discretization (stated, see DIGEST section 3):
+
+* classical RK4 with step dt; the road z_r is the exact OU sample path of eq. 14
+  at t_k = k dt, linearly interpolated inside a step (the midpoint stages see
+  (z_k + z_{k+1}) / 2), so a linear reference can treat exactly the same input
+  (first-order hold);
+* the damping law is evaluated at every RK4 stage (``update='stage'``, default) or
+  once per step and held (``update='step'``);
+* "measured" quantities that the laws may use (ADD's body acceleration, S1's
+  lagged network force) are taken with the damper at its last command;
+* outputs (J1-J3 samples, controller statistics) are taken at t_k, k = 0..N-1,
+  from the first stage of each step; the run starts at rest on the road's
+  stationary initial elevation (every coordinate = z_r(0): springs unstretched).
+
+Common random numbers: the road of seed s is drawn from
+``numpy.random.default_rng(s)`` and is the same for every parameter set and
+structure in a batch.
+"""
+from __future__ import annotations
+
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from . import controllers, quartercar
+from .controllers import Controller
+from .errors import IsdrefError
+from .road import Road, RoadStream
+
+_FAST = {"reassoc", "contract", "nsz", "arcp"}   # fast-math without nnan/ninf: blow-ups stay visible
+_POOL = ThreadPoolExecutor(2)
+BLOW_UP = 1e3          # |state| above this (m, m/s) counts as a blown-up run
+
+
+@dataclass(frozen=True)
+class Packed:
+    """Per-parameter-set arrays of the compiled kernel (padded to a common size).
+
+    Attributes
+    ----------
+    A0 : (P, n, 2n)  accelerations without damper and road: [-M^-1 K, -M^-1 C]
+    br : (P, n)      accelerations per metre of road: M^-1 r
+    a1 : (P, n)      accelerations per newton of damper force c v: -M^-1 e
+    fx : (P, 2n)     network force F_T per state (eq. 1), damper excluded
+    fr : (P,)        F_T per metre of road
+    gs : (P,)        F_T per newton of damper force (nonzero only for S1's inerter)
+    k1, kt : (P,)    main-spring and tire stiffness, N/m
+    """
+
+    A0: np.ndarray
+    br: np.ndarray
+    a1: np.ndarray
+    fx: np.ndarray
+    fr: np.ndarray
+    gs: np.ndarray
+    k1: np.ndarray
+    kt: np.ndarray
+
+
+def pack(cars):
+    """Kernel arrays for a list of quarter cars of one structure.
+
+    Cars with fewer coordinates (a network pruned by zero parameters) are padded
+    with inert coordinates (zero acceleration), which leave the dynamics unchanged.
+    """
+    n = max(car.n_coords for car in cars)
+    P = len(cars)
+    A0, br, a1 = np.zeros((P, n, 2 * n)), np.zeros((P, n)), np.zeros((P, n))
+    fx, fr, gs = np.zeros((P, 2 * n)), np.zeros(P), np.zeros(P)
+    for i, car in enumerate(cars):
+        m = car.n_coords
+        Minv = np.linalg.inv(car.M)
+        A = np.hstack([-Minv @ car.K, -Minv @ car.C])                 # eq. 1
+        A0[i, :m, :m], A0[i, :m, n:n + m] = A[:, :m], A[:, m:]
+        br[i, :m] = Minv @ car.r
+        a1[i, :m] = -Minv @ car.e
+        # F_T = net_M . q'' + net_C . q' + net_K . q with q'' = A x + br z_r + a1 c v
+        fx[i, :m] = car.net_K + car.net_M @ A[:, :m]
+        fx[i, n:n + m] = car.net_C + car.net_M @ A[:, m:]
+        fr[i] = car.net_M @ br[i, :m]
+        gs[i] = car.net_M @ a1[i, :m]
+    k1 = np.array([car.params["k1"] for car in cars])
+    kt = np.array([car.params["kt"] for car in cars])
+    return Packed(A0, br, a1, fx, fr, gs, k1, kt)
+
+
+@numba.njit(cache=True, inline="always", fastmath=_FAST)
+def _deriv(p, A0, br, a1, fx, fr, gs, k1, n, x, zr, c_last, law, cp, lagged, c_hold, dx):
+    """Right-hand side of eq. 1 with the damper law; returns (c, body acceleration)."""
+    for i in range(n):
+        s = br[p, i] * zr
+        for j in range(2 * n):
+            s += A0[p, i, j] * x[j]
+        dx[n + i] = s                                   # a0: accelerations at c = 0
+        dx[i] = x[n + i]
+    x_rel = x[0] - x[1]
+    v = x[n] - x[n + 1]
+    ft = fr[p] * zr
+    for j in range(2 * n):
+        ft += fx[p, j] * x[j]
+    acc_meas = dx[n] + c_last * v * a1[p, 0]
+    if lagged:
+        f0 = k1[p] * x_rel + ft + c_last * v * gs[p]
+        slope = 1.0
+    else:
+        f0 = k1[p] * x_rel + ft                         # K x + F_T at c = 0 (eq. 12)
+        slope = 1.0 + gs[p]
+    if c_hold >= 0.0:
+        c = c_hold
+    else:
+        c = controllers.command(law, cp[p, 0], cp[p, 1], cp[p, 2], cp[p, 3], cp[p, 4],
+                                x_rel, v, x[n], x[n + 1], f0, slope, acc_meas)
+    f = c * v
+    for i in range(n):
+        dx[n + i] += f * a1[p, i]
+    return c, dx[n]
+
+
+@numba.njit(cache=True, parallel=True, error_model="numpy", fastmath=_FAST)
+def _run_chunk(A0, br, a1, fx, fr, gs, k1, kt, n, S, law, cp, lagged, per_step,
+               z, dt, k0, warm, X, c_last, acc_prev, regime, sums, counts, fail,
+               rec, rec_every):
+    """Advance every run over one chunk of road samples (RK4, eq. 1 + law)."""
+    R = X.shape[0]
+    m = z.shape[1] - 1
+    for r in numba.prange(R):
+        if fail[r] >= 0:
+            continue
+        p, s = r // S, r % S
+        x = X[r].copy()
+        xs = np.empty(2 * n)
+        k1d, k2d, k3d, k4d = (np.empty(2 * n), np.empty(2 * n), np.empty(2 * n),
+                              np.empty(2 * n))
+        cmin, cmax = cp[p, 0], cp[p, 1]
+        ctol = 1e-9 * max(cmax, 1.0)
+        cl = c_last[r]
+        for j in range(m):
+            k = k0 + j
+            z0, z1 = z[s, j], z[s, j + 1]
+            zm = 0.5 * (z0 + z1)
+            c, acc = _deriv(p, A0, br, a1, fx, fr, gs, k1, n, x, z0, cl, law, cp, lagged,
+                            -1.0, k1d)
+            cl = c
+            hold = c if per_step else -1.0
+            # --- outputs at t_k (eqs. 22-23) and controller statistics
+            if k >= warm:
+                trav = x[0] - x[1]
+                tire = kt[p] * (x[1] - z0)
+                sums[r, 0] += acc * acc
+                sums[r, 1] += trav * trav
+                sums[r, 2] += tire * tire
+                g = 0 if c <= cmin + ctol else (2 if c >= cmax - ctol else 1)
+                counts[r, g] += 1
+                if k > warm:
+                    jerk = (acc - acc_prev[r]) / dt
+                    sums[r, 3] += jerk * jerk
+                    if g != regime[r]:
+                        counts[r, 3] += 1
+                regime[r] = g
+            acc_prev[r] = acc
+            if rec_every > 0 and k % rec_every == 0:
+                i = k // rec_every
+                if i < rec.shape[2]:
+                    rec[r, 0, i] = acc
+                    rec[r, 1, i] = x[0] - x[1]
+                    rec[r, 2, i] = kt[p] * (x[1] - z0)
+                    rec[r, 3, i] = c
+            # --- RK4 stages
+            for i in range(2 * n):
+                xs[i] = x[i] + 0.5 * dt * k1d[i]
+            cl, _ = _deriv(p, A0, br, a1, fx, fr, gs, k1, n, xs, zm, cl, law, cp, lagged,
+                           hold, k2d)
+            for i in range(2 * n):
+                xs[i] = x[i] + 0.5 * dt * k2d[i]
+            cl, _ = _deriv(p, A0, br, a1, fx, fr, gs, k1, n, xs, zm, cl, law, cp, lagged,
+                           hold, k3d)
+            for i in range(2 * n):
+                xs[i] = x[i] + dt * k3d[i]
+            cl, _ = _deriv(p, A0, br, a1, fx, fr, gs, k1, n, xs, z1, cl, law, cp, lagged,
+                           hold, k4d)
+            bad = False
+            for i in range(2 * n):
+                x[i] += dt / 6.0 * (k1d[i] + 2.0 * k2d[i] + 2.0 * k3d[i] + k4d[i])
+                if not (abs(x[i]) <= BLOW_UP):
+                    bad = True
+            if bad:
+                fail[r] = k
+                break
+        X[r] = x
+        c_last[r] = cl
+
+
+@dataclass
+class Result:
+    """Output of :func:`simulate` for P parameter sets x S seeds.
+
+    Attributes
+    ----------
+    J : ndarray, (P, S, 3)
+        RMS body acceleration (m/s^2), working space (m), dynamic tire load (N).
+    frac_min, frac_mid, frac_max : ndarray, (P, S)
+        Fraction of samples with the damper at cmin, in between, at cmax.
+    switches_per_s : ndarray, (P, S)
+        Changes between those three regimes per second.
+    jerk_rms : ndarray, (P, S)
+        RMS body jerk in m/s^3 (finite difference of the body acceleration).
+    growth : ndarray, (P, S)
+        RMS body acceleration of the second half of the run over that of the
+        first half: ~1 for a stationary response, > 1 while a weakly damped mode
+        is still building up.
+    failed : list of (param_index, seed, step)
+        Runs that blew up.
+    t, history : ndarray or None
+        Sample times (s) and (P, S, 4, n_rec) histories of body acceleration,
+        working space, tire load and damper command, when recorded.
+    """
+
+    J: np.ndarray
+    frac_min: np.ndarray
+    frac_mid: np.ndarray
+    frac_max: np.ndarray
+    switches_per_s: np.ndarray
+    jerk_rms: np.ndarray
+    growth: np.ndarray
+    failed: list
+    seeds: list
+    t: np.ndarray | None = None
+    history: np.ndarray | None = None
+
+
+def _check_run(duration, dt, warmup):
+    for name, value in (("duration", duration), ("dt", dt)):
+        if not (np.isfinite(value) and value > 0):
+            raise IsdrefError(f"{name} must be a positive finite number, got {value!r}")
+    if not (np.isfinite(warmup) and 0 <= warmup < duration):
+        raise IsdrefError(f"warmup must be in [0, duration), got {warmup!r}")
+    if round((duration - warmup) / dt) < 2:
+        raise IsdrefError(f"the run must cover at least 2 steps after the warm-up "
+                          f"(duration {duration:g} s, warmup {warmup:g} s, dt {dt:g} s)")
+
+
+def simulate(structure, param_sets=None, law="pdd", seeds=(0,), duration=100.0, dt=1e-3,
+             road=None, warmup=0.0, record_every=0, progress=False, road_paths=None,
+             **options):
+    """Simulate a structure on random roads, batched over parameter sets x seeds.
+
+    Parameters
+    ----------
+    structure : str
+        'S0' ... 'S4'.
+    param_sets : dict or list of dict, optional
+        Parameter overrides per set (default: the paper's values).
+    law : str
+        Damping law, one of :data:`isdref.controllers.LAWS`.
+    seeds : sequence of int
+        Road seeds (common to every parameter set).
+    duration, dt : float
+        Simulated time and RK4 step in s.
+    road : road.Road, optional
+        Road model (default grade C at 20 m/s).
+    warmup : float
+        Initial seconds left out of the RMS and statistics.
+    record_every : int
+        Record histories every this many steps (0: none).
+    progress : bool
+        Draw a progress bar on stderr.
+    road_paths : ndarray, (S, N + 1), optional
+        Road samples z_r(k dt) in m to use instead of drawing them from the seeds
+        (the seeds then only label the runs).
+    **options
+        Further :class:`~isdref.controllers.Controller` fields (v_tol, alpha,
+        s1_loop, update).
+
+    Returns
+    -------
+    Result
+
+    Raises
+    ------
+    IsdrefError
+        Bad parameters or options, or runs that blew up (with their indices).
+    """
+    road = road or Road()
+    _check_run(duration, dt, warmup)
+    if isinstance(param_sets, dict) or param_sets is None:
+        param_sets = [param_sets or {}]
+    seeds = [int(s) for s in seeds]
+    if not seeds:
+        raise IsdrefError("at least one seed is needed")
+    cars = [quartercar.build(structure, ps) for ps in param_sets]
+    ctrls = [controllers.for_structure(law, car.params, **options) for car in cars]
+    pk = pack(cars)
+    n = pk.A0.shape[1]
+    P, S = len(cars), len(seeds)
+    R = P * S
+    cp = np.array([c.as_array() for c in ctrls])
+    n_steps = int(round(duration / dt))
+    warm = int(round(warmup / dt))
+    if road_paths is not None:
+        road_paths = np.asarray(road_paths, dtype=float)
+        if road_paths.shape != (S, n_steps + 1) or not np.all(np.isfinite(road_paths)):
+            raise IsdrefError(f"road_paths must be finite with shape {(S, n_steps + 1)}")
+        streams = [_PathStream(path) for path in road_paths]
+    else:
+        streams = [RoadStream(road, dt, np.random.default_rng(s)) for s in seeds]
+    X = np.zeros((R, 2 * n))
+    z0 = np.array([st.z for st in streams])
+    X[:, :n] = np.tile(z0, P)[:, None]                       # at rest, springs unstretched
+    X[:, n:] = 0.0
+    for i, car in enumerate(cars):                           # padded coordinates stay at 0
+        X[i * S:(i + 1) * S, car.n_coords:n] = 0.0
+    c_last = np.array([c.c_fixed if c.law == "passive" else c.cmin for c in ctrls]).repeat(S)
+    acc_prev, regime = np.zeros(R), np.zeros(R, dtype=np.int64)
+    sums, counts = np.zeros((R, 4)), np.zeros((R, 4), dtype=np.int64)
+    fail = np.full(R, -1, dtype=np.int64)
+    n_rec = (n_steps + record_every - 1) // record_every if record_every > 0 else 0
+    rec = np.full((R, 4, n_rec), np.nan) if n_rec else np.zeros((1, 4, 0))
+    chunk = int(np.clip(2_000_000 // S, 100, 20_000))
+    bar = _Progress(n_steps * R, enabled=progress)
+    k0, half, first_half = 0, warm + (n_steps - warm) // 2, None
+    while k0 < n_steps:
+        m = min(chunk, n_steps - k0, half - k0 if k0 < half else n_steps)
+        z = _road_chunk(streams, m)
+        _run_chunk(pk.A0, pk.br, pk.a1, pk.fx, pk.fr, pk.gs, pk.k1, pk.kt, n, S,
+                   ctrls[0].index, cp, ctrls[0].s1_loop == "lagged", ctrls[0].update == "step",
+                   z, dt, k0, warm, X, c_last, acc_prev, regime, sums, counts, fail,
+                   rec, record_every)
+        k0 += m
+        if k0 == half:
+            first_half = sums[:, 0].copy()
+        bar.update(m * R)
+    bar.close()
+    failed = [(int(r // S), seeds[r % S], int(fail[r])) for r in np.flatnonzero(fail >= 0)]
+    if failed:
+        shown = ", ".join(f"set {p} seed {s} at t = {k * dt:.3f} s" for p, s, k in failed[:5])
+        raise IsdrefError(f"{len(failed)} run(s) blew up (|state| > {BLOW_UP:g}): {shown}")
+    N = n_steps - warm
+    J = np.sqrt(sums[:, :3] / N).reshape(P, S, 3)
+    frac = (counts[:, :3] / N).reshape(P, S, 3)
+    n1 = half - warm
+    with np.errstate(divide="ignore", invalid="ignore"):
+        growth = np.sqrt((sums[:, 0] - first_half) / (N - n1) / (first_half / n1))
+    res = Result(J, frac[..., 0], frac[..., 1], frac[..., 2],
+                 (counts[:, 3] / ((N - 1) * dt)).reshape(P, S),
+                 np.sqrt(sums[:, 3] / max(N - 1, 1)).reshape(P, S), growth.reshape(P, S),
+                 failed, seeds)
+    if n_rec:
+        res.t = np.arange(n_rec) * record_every * dt
+        res.history = rec.reshape(P, S, 4, n_rec)
+    return res
+
+
+def _road_chunk(streams, m):
+    """The next m road samples of every stream, preceded by the current one.
+
+    Rows are independent generators, filled by two threads (numpy releases the
+    GIL while drawing); each row's numbers do not depend on the threading.
+    """
+    z = np.empty((len(streams), m + 1))
+
+    def fill(rows):
+        for i in rows:
+            streams[i].take(m, include_start=True, out=z[i])
+
+    halves = (range(0, len(streams) // 2), range(len(streams) // 2, len(streams)))
+    if len(streams) < 64:
+        fill(range(len(streams)))
+    else:
+        list(_POOL.map(fill, halves))
+    return z
+
+
+class _PathStream:
+    """Serve a given road path in pieces, like :class:`~isdref.road.RoadStream`."""
+
+    def __init__(self, path):
+        self.path, self.k = path, 0
+        self.z = path[0]
+
+    def take(self, n_steps, include_start=False, out=None):
+        start = self.k if include_start else self.k + 1
+        piece = self.path[start:self.k + 1 + n_steps]
+        self.k += n_steps
+        self.z = self.path[self.k]
+        if out is None:
+            return piece.copy()
+        out[:] = piece
+        return out
+
+
+class _Progress:
+    """A minimal progress bar on stderr, shown only on a terminal and after 1 s."""
+
+    def __init__(self, total, enabled):
+        self.total, self.done = total, 0
+        self.enabled = enabled and sys.stderr.isatty()
+        self.start = time.monotonic()
+        self.shown = False
+
+    def update(self, k):
+        self.done += k
+        if not self.enabled or time.monotonic() - self.start < 1.0:
+            return
+        frac = self.done / self.total
+        bar = "#" * int(30 * frac)
+        sys.stderr.write(f"\r  [{bar:30s}] {100 * frac:5.1f} %  {time.monotonic() - self.start:5.1f} s")
+        sys.stderr.flush()
+        self.shown = True
+
+    def close(self):
+        if self.shown:
+            sys.stderr.write("\n")
+
+
+def summarize(result, index=0):
+    """Monte Carlo summary of one parameter set of a :class:`Result`.
+
+    Returns
+    -------
+    dict
+        ``J1``, ``J2``, ``J3``: means over seeds (SI units); ``band``: 5-95 %
+        percentiles of each over seeds; ``std``: their sample standard deviations;
+        ``controller_stats``: means of the damper statistics; ``growth``: mean
+        second-half / first-half RMS body acceleration.
+    """
+    J = result.J[index]
+    keys = ("J1", "J2", "J3")
+    out = {k: float(J[:, i].mean()) for i, k in enumerate(keys)}
+    out["band"] = {k: [float(np.percentile(J[:, i], 5)), float(np.percentile(J[:, i], 95))]
+                   for i, k in enumerate(keys)}
+    out["std"] = {k: float(J[:, i].std(ddof=1)) if len(J) > 1 else 0.0
+                  for i, k in enumerate(keys)}
+    out["controller_stats"] = {
+        "frac_at_cmin": float(result.frac_min[index].mean()),
+        "frac_between": float(result.frac_mid[index].mean()),
+        "frac_at_cmax": float(result.frac_max[index].mean()),
+        "switches_per_s": float(result.switches_per_s[index].mean()),
+        "jerk_rms": float(result.jerk_rms[index].mean()),
+    }
+    out["growth"] = float(result.growth[index].mean())
+    return out

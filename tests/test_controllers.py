@@ -1,0 +1,75 @@
+"""Damping laws (eq. 12 and the baselines)."""
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from isdref import controllers as K
+from isdref.errors import IsdrefError
+
+finite = st.floats(-1e4, 1e4, allow_nan=False)
+
+
+@settings(max_examples=2000, deadline=None)
+@given(x=st.floats(-0.1, 0.1), v=st.floats(-2, 2).filter(lambda v: abs(v) > 1e-6),
+       f0=finite, slope=st.floats(0.5, 1.0), cmin=st.floats(0, 1e4), width=st.floats(0, 1e4))
+def test_clip_form_equals_case_form(x, v, f0, slope, cmin, width):
+    # W_d(c) = v f0 + c v^2 slope grows with c, so eq. 12's cases are a clip of the
+    # root -f0/(v slope); the two computations round differently only at a tie,
+    # hence 1e-12 relative.
+    cmax = cmin + width
+    a = K.pdd_cases(x, v, f0, slope, cmin, cmax, 1e-6)
+    b = K.pdd_clip(v, f0, slope, cmin, cmax)
+    assert a == pytest.approx(b, rel=1e-12, abs=1e-9)
+    assert cmin <= a <= cmax
+
+
+def test_pdd_makes_power_zero_inside_range():
+    x, v, f0 = 0.01, 0.2, -300.0              # root c = 1500 N s/m
+    c = K.pdd_cases(x, v, f0, 1.0, 500.0, 5000.0, 1e-6)
+    assert c == pytest.approx(1500.0)
+    assert v * f0 + c * v * v == pytest.approx(0.0, abs=1e-9)
+
+
+def test_pdd_transition_case_first():
+    # v = 0 satisfies the literal cmin case too; the transition case wins (DIGEST 3)
+    assert K.pdd_cases(0.01, 0.0, 100.0, 1.0, 500.0, 5000.0, 1e-6) == 2750.0
+    assert K.pdd_cases(0.0, 0.0, 0.0, 1.0, 500.0, 5000.0, 1e-6) == 500.0
+    assert K.pdd_cases(0.01, 5e-7, 100.0, 1.0, 500.0, 5000.0, 1e-6) == 2750.0
+
+
+@pytest.mark.parametrize("law, meas, expected", [
+    ("skyhook", dict(vs=1.0, v=0.5), "cmax"), ("skyhook", dict(vs=-1.0, v=0.5), "cmin"),
+    ("groundhook", dict(vu=-1.0, v=0.5), "cmax"), ("groundhook", dict(vu=1.0, v=0.5), "cmin"),
+    ("add", dict(acc=2.0, v=0.5), "cmax"), ("add", dict(acc=-2.0, v=0.5), "cmin"),
+    # SH-ADD: |acc| <= alpha |vs| -> skyhook branch, else ADD branch
+    ("sh-add", dict(acc=0.1, vs=1.0, v=0.5), "cmax"),
+    ("sh-add", dict(acc=-100.0, vs=1.0, v=0.5), "cmin"),
+    ("sh-add", dict(acc=100.0, vs=-1.0, v=0.5), "cmax"),
+])
+def test_switching_laws(law, meas, expected):
+    ctrl = K.Controller(law, cmin=300.0, cmax=4000.0)
+    m = dict(x=0.0, v=0.0, vs=0.0, vu=0.0, f0=0.0, slope=1.0, acc=0.0) | meas
+    assert ctrl(**m) == {"cmin": 300.0, "cmax": 4000.0}[expected]
+
+
+def test_passive_law():
+    assert K.Controller("passive", c_fixed=1234.0)(0.1, 0.2, 0.3, 0.4, 5.0, 1.0, 6.0) == 1234.0
+
+
+@pytest.mark.parametrize("kwargs", [dict(law="lqr"), dict(cmin=5.0, cmax=1.0),
+                                    dict(cmin=-1.0), dict(cmax=math.nan),
+                                    dict(s1_loop="guess"), dict(update="never")])
+def test_bad_controller(kwargs):
+    with pytest.raises(IsdrefError):
+        K.Controller(**({"cmin": 0.0, "cmax": 10.0} | kwargs))
+
+
+def test_every_law_stays_in_range(rng):
+    for law in K.LAWS[1:]:
+        ctrl = K.Controller(law, cmin=200.0, cmax=3000.0)
+        for m in rng.standard_normal((500, 7)) * (0.02, 0.3, 0.3, 0.3, 500, 0.2, 3):
+            m[5] = 1.0 + abs(m[5])
+            assert 200.0 <= ctrl(*m) <= 3000.0

@@ -10,7 +10,7 @@ import json
 import math
 import sys
 
-from . import controllers, engine, linear, networks, quartercar
+from . import controllers, crosscheck, engine, linear, mjcf, mjengine, networks, quartercar
 from .errors import IsdrefError
 from .road import GRADES, Road
 
@@ -116,10 +116,15 @@ def _cmd_simulate(args):
     seeds = list(range(args.seeds)) if args.seeds is not None else [args.seed]
     road = Road(grade=args.grade, speed=args.speed)
     options = {"s1_loop": args.s1_loop, "update": args.update}
-    res = engine.simulate(structure.name, values, law, seeds, args.duration, args.dt, road,
-                          warmup=args.warmup, progress=True, **options)
+    if args.engine == "mujoco":
+        res = mjengine.simulate(structure.name, values, law, seeds, args.duration, args.dt, road,
+                                warmup=args.warmup, **options)
+    else:
+        res = engine.simulate(structure.name, values, law, seeds, args.duration, args.dt, road,
+                              warmup=args.warmup, progress=True, **options)
     car = quartercar.build(structure.name, values)
-    out = {"structure": structure.name, "controller": law, **engine.summarize(res),
+    out = {"structure": structure.name, "controller": law, "engine": args.engine,
+           **engine.summarize(res),
            "weak_mode": _weak_mode(car, law), "seeds": seeds, "duration": args.duration,
            "dt": args.dt, "warmup": args.warmup, "options": options,
            "parameters": car.params,
@@ -132,7 +137,8 @@ def _cmd_simulate(args):
 
 def _print_simulate(out):
     n = len(out["seeds"])
-    print(f"{out['structure']} with {out['controller']}: {n} seed(s) x {out['duration']:g} s, "
+    print(f"{out['structure']} with {out['controller']} ({out['engine']}): {n} seed(s) x "
+          f"{out['duration']:g} s, "
           f"dt = {out['dt']:g} s, road grade {out['road']['grade']} at {out['road']['speed']:g} m/s")
     units = {"J1": "m/s^2", "J2": "m", "J3": "N"}
     names = {"J1": "RMS body acceleration", "J2": "RMS working space",
@@ -174,6 +180,26 @@ def _seed(text):
     return v
 
 
+def _cmd_crosscheck(args):
+    results = crosscheck.run()
+    if args.json:
+        print(json.dumps(results))
+    else:
+        print("\n".join(crosscheck.table(results)))
+    if not all(r["pass"] for checks in results.values() for r in checks.values()):
+        raise IsdrefError("cross-validation failed (see the table above)")
+
+
+def _cmd_mjcf(args):
+    if args.write:
+        for path in mjcf.write_all():
+            print(f"wrote {path}")
+    elif args.structure:
+        sys.stdout.write(mjcf.generate(args.structure))
+    else:
+        raise IsdrefError("name a structure to print, or --write")
+
+
 def _cmd_report(args):
     from . import report
     path = report.write(args.out)
@@ -208,7 +234,17 @@ def make_parser():
                    help="S1's algebraic loop in the PDD law (exact)")
     p.add_argument("--update", choices=controllers.UPDATES, default="stage",
                    help="evaluate the law per RK4 stage or per step (stage)")
+    p.add_argument("--engine", choices=("fast", "mujoco"), default="fast",
+                   help="the batched RK4 engine or MuJoCo with control callbacks (fast)")
     p.set_defaults(func=_cmd_simulate)
+    p = sub.add_parser("crosscheck", help="three-engine cross-validation of S0-S4")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_cmd_crosscheck)
+    p = sub.add_parser("mjcf", help="print or write the generated MJCF models")
+    p.add_argument("structure", nargs="?", type=_structure, help="print this structure's MJCF")
+    p.add_argument("--write", action="store_true",
+                   help="write mjmodels/s0.xml ... s4.xml from the network description")
+    p.set_defaults(func=_cmd_mjcf)
     p = sub.add_parser("report", help="write the validation report")
     p.add_argument("--out", default="report", help="output folder (default: ./report)")
     p.set_defaults(func=_cmd_report)

@@ -92,35 +92,101 @@ def pack(cars):
 
 
 @numba.njit(cache=True, inline="always", fastmath=_FAST)
-def _deriv(p, A0, br, a1, fx, fr, gs, k1, n, x, zr, c_last, law, cp, lagged, c_hold, dx):
-    """Right-hand side of eq. 1 with the damper law; returns (c, body acceleration)."""
+def _accelerations(p, A0, br, n, x, zr, out):
+    """Accelerations without the controlled damper (eq. 1): out = A0 x + br z_r."""
     for i in range(n):
         s = br[p, i] * zr
         for j in range(2 * n):
             s += A0[p, i, j] * x[j]
-        dx[n + i] = s                                   # a0: accelerations at c = 0
-        dx[i] = x[n + i]
+        out[i] = s
+
+
+@numba.njit(cache=True, inline="always", fastmath=_FAST)
+def _damping(p, a1, fx, fr, gs, k1, n, x, zr, a0, c_last, law, cp, lagged):
+    """Measurements of the suspension and the law's damping command (N s/m).
+
+    `a0` holds the accelerations at c = 0. The network force F_T is affine in the
+    damper force: F_T = fx . x + fr z_r + gs c v (eq. 1); `lagged` evaluates the
+    last term at the last command (S1's algebraic loop, DIGEST section 3).
+    """
     x_rel = x[0] - x[1]
     v = x[n] - x[n + 1]
     ft = fr[p] * zr
     for j in range(2 * n):
         ft += fx[p, j] * x[j]
-    acc_meas = dx[n] + c_last * v * a1[p, 0]
+    acc_meas = a0[0] + c_last * v * a1[p, 0]
     if lagged:
         f0 = k1[p] * x_rel + ft + c_last * v * gs[p]
         slope = 1.0
     else:
         f0 = k1[p] * x_rel + ft                         # K x + F_T at c = 0 (eq. 12)
         slope = 1.0 + gs[p]
+    return controllers.command(law, cp[p, 0], cp[p, 1], cp[p, 2], cp[p, 3], cp[p, 4],
+                               x_rel, v, x[n], x[n + 1], f0, slope, acc_meas)
+
+
+@numba.njit(cache=True, inline="always", fastmath=_FAST)
+def _deriv(p, A0, br, a1, fx, fr, gs, k1, n, x, zr, c_last, law, cp, lagged, c_hold, dx):
+    """Right-hand side of eq. 1 with the damper law; returns (c, body acceleration)."""
+    _accelerations(p, A0, br, n, x, zr, dx[n:])
+    for i in range(n):
+        dx[i] = x[n + i]
     if c_hold >= 0.0:
         c = c_hold
     else:
-        c = controllers.command(law, cp[p, 0], cp[p, 1], cp[p, 2], cp[p, 3], cp[p, 4],
-                                x_rel, v, x[n], x[n + 1], f0, slope, acc_meas)
-    f = c * v
+        c = _damping(p, a1, fx, fr, gs, k1, n, x, zr, dx[n:], c_last, law, cp, lagged)
+    f = c * (x[n] - x[n + 1])
     for i in range(n):
         dx[n + i] += f * a1[p, i]
     return c, dx[n]
+
+
+@numba.njit(cache=True, fastmath=_FAST)
+def damping_command(A0, br, a1, fx, fr, gs, k1, x, zr, c_last, law, cp, lagged):
+    """The damping command for one state `x` = [q, q'] of parameter set 0.
+
+    Used by engines that integrate the model themselves (MuJoCo's control
+    callback), so that they run the very same measurement and law code.
+    """
+    n = x.shape[0] // 2
+    a0 = np.empty(n)
+    _accelerations(0, A0, br, n, x, zr, a0)
+    return _damping(0, a1, fx, fr, gs, k1, n, x, zr, a0, c_last, law, cp, lagged)
+
+
+@numba.njit(cache=True, inline="always", fastmath=_FAST)
+def _sample(r, has_prev, dt, acc, trav, tire, c, cmin, cmax, ctol, sums, counts, acc_prev,
+            regime):
+    """Add one output sample of run r to the streamed metrics.
+
+    sums: squares of body acceleration (J1), working space (J2), tire load (J3)
+    and body jerk; counts: samples at cmin / between / at cmax, and switches
+    between those regimes.
+    """
+    sums[r, 0] += acc * acc
+    sums[r, 1] += trav * trav
+    sums[r, 2] += tire * tire
+    g = 0 if c <= cmin + ctol else (2 if c >= cmax - ctol else 1)
+    counts[r, g] += 1
+    if has_prev:
+        jerk = (acc - acc_prev[r]) / dt
+        sums[r, 3] += jerk * jerk
+        if g != regime[r]:
+            counts[r, 3] += 1
+    regime[r] = g
+
+
+@numba.njit(cache=True)
+def metrics_from_history(hist, dt, cmin, cmax, first, start, stop, sums, counts, acc_prev,
+                         regime):
+    """Stream samples start..stop-1 of one recorded run (rows: body acceleration,
+    working space, tire load, damper command) into the metrics of run 0, as the
+    kernel does while it integrates; `first` is the first measured sample."""
+    ctol = 1e-9 * max(cmax, 1.0)
+    for k in range(start, stop):
+        _sample(0, k > first, dt, hist[0, k], hist[1, k], hist[2, k], hist[3, k], cmin, cmax,
+                ctol, sums, counts, acc_prev, regime)
+        acc_prev[0] = hist[0, k]
 
 
 @numba.njit(cache=True, parallel=True, error_model="numpy", fastmath=_FAST)
@@ -139,7 +205,7 @@ def _run_chunk(A0, br, a1, fx, fr, gs, k1, kt, n, S, law, cp, lagged, per_step,
         k1d, k2d, k3d, k4d = (np.empty(2 * n), np.empty(2 * n), np.empty(2 * n),
                               np.empty(2 * n))
         cmin, cmax = cp[p, 0], cp[p, 1]
-        ctol = 1e-9 * max(cmax, 1.0)
+        ctol = 1e-9 * max(cmax, 1.0)                    # same tolerance as metrics_from_history
         cl = c_last[r]
         for j in range(m):
             k = k0 + j
@@ -151,19 +217,8 @@ def _run_chunk(A0, br, a1, fx, fr, gs, k1, kt, n, S, law, cp, lagged, per_step,
             hold = c if per_step else -1.0
             # --- outputs at t_k (eqs. 22-23) and controller statistics
             if k >= warm:
-                trav = x[0] - x[1]
-                tire = kt[p] * (x[1] - z0)
-                sums[r, 0] += acc * acc
-                sums[r, 1] += trav * trav
-                sums[r, 2] += tire * tire
-                g = 0 if c <= cmin + ctol else (2 if c >= cmax - ctol else 1)
-                counts[r, g] += 1
-                if k > warm:
-                    jerk = (acc - acc_prev[r]) / dt
-                    sums[r, 3] += jerk * jerk
-                    if g != regime[r]:
-                        counts[r, 3] += 1
-                regime[r] = g
+                _sample(r, k > warm, dt, acc, x[0] - x[1], kt[p] * (x[1] - z0), c, cmin, cmax,
+                        ctol, sums, counts, acc_prev, regime)
             acc_prev[r] = acc
             if rec_every > 0 and k % rec_every == 0:
                 i = k // rec_every
@@ -235,7 +290,8 @@ class Result:
     history: np.ndarray | None = None
 
 
-def _check_run(duration, dt, warmup):
+def check_run(duration, dt, warmup):
+    """Validate run length, step and warm-up (IsdrefError on nonsense)."""
     for name, value in (("duration", duration), ("dt", dt)):
         if not (np.isfinite(value) and value > 0):
             raise IsdrefError(f"{name} must be a positive finite number, got {value!r}")
@@ -288,7 +344,7 @@ def simulate(structure, param_sets=None, law="pdd", seeds=(0,), duration=100.0, 
         Bad parameters or options, or runs that blew up (with their indices).
     """
     road = road or Road()
-    _check_run(duration, dt, warmup)
+    check_run(duration, dt, warmup)
     if isinstance(param_sets, dict) or param_sets is None:
         param_sets = [param_sets or {}]
     seeds = [int(s) for s in seeds]
@@ -341,16 +397,7 @@ def simulate(structure, param_sets=None, law="pdd", seeds=(0,), duration=100.0, 
     if failed:
         shown = ", ".join(f"set {p} seed {s} at t = {k * dt:.3f} s" for p, s, k in failed[:5])
         raise IsdrefError(f"{len(failed)} run(s) blew up (|state| > {BLOW_UP:g}): {shown}")
-    N = n_steps - warm
-    J = np.sqrt(sums[:, :3] / N).reshape(P, S, 3)
-    frac = (counts[:, :3] / N).reshape(P, S, 3)
-    n1 = half - warm
-    with np.errstate(divide="ignore", invalid="ignore"):
-        growth = np.sqrt((sums[:, 0] - first_half) / (N - n1) / (first_half / n1))
-    res = Result(J, frac[..., 0], frac[..., 1], frac[..., 2],
-                 (counts[:, 3] / ((N - 1) * dt)).reshape(P, S),
-                 np.sqrt(sums[:, 3] / max(N - 1, 1)).reshape(P, S), growth.reshape(P, S),
-                 failed, seeds)
+    res = _result(sums, counts, first_half, P, S, n_steps - warm, half - warm, dt, seeds)
     if n_rec:
         res.t = np.arange(n_rec) * record_every * dt
         res.history = rec.reshape(P, S, 4, n_rec)
@@ -393,6 +440,43 @@ class _PathStream:
             return piece.copy()
         out[:] = piece
         return out
+
+
+def _result(sums, counts, first_half, P, S, N, n1, dt, seeds):
+    """A :class:`Result` from streamed sums over N samples (n1 in the first half)."""
+    J = np.sqrt(sums[:, :3] / N).reshape(P, S, 3)
+    frac = (counts[:, :3] / N).reshape(P, S, 3)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        growth = np.sqrt((sums[:, 0] - first_half) / (N - n1) / (first_half / n1))
+    return Result(J, frac[..., 0], frac[..., 1], frac[..., 2],
+                  (counts[:, 3] / ((N - 1) * dt)).reshape(P, S),
+                  np.sqrt(sums[:, 3] / max(N - 1, 1)).reshape(P, S), growth.reshape(P, S),
+                  [], seeds)
+
+
+def result_from_histories(histories, dt, cmin, cmax, seeds, warmup=0.0):
+    """Metrics of recorded runs of one parameter set (the MuJoCo engine's output),
+    computed by the same streaming code as the kernel.
+
+    Parameters
+    ----------
+    histories : sequence of ndarray, (4, N)
+        Body acceleration, working space, tire load, damper command per seed.
+    """
+    S = len(histories)
+    sums, counts = np.zeros((S, 4)), np.zeros((S, 4), dtype=np.int64)
+    first = np.zeros(S)
+    n = histories[0].shape[1]
+    warm = int(round(warmup / dt))
+    half = warm + (n - warm) // 2
+    for i, h in enumerate(histories):
+        s, c = np.zeros((1, 4)), np.zeros((1, 4), dtype=np.int64)
+        acc_prev, regime = np.zeros(1), np.zeros(1, dtype=np.int64)
+        metrics_from_history(h, dt, cmin, cmax, warm, warm, half, s, c, acc_prev, regime)
+        first[i] = s[0, 0]
+        metrics_from_history(h, dt, cmin, cmax, warm, half, n, s, c, acc_prev, regime)
+        sums[i], counts[i] = s[0], c[0]
+    return _result(sums, counts, first, 1, S, n - warm, half - warm, dt, list(seeds))
 
 
 class _Progress:

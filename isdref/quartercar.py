@@ -98,6 +98,8 @@ class QuarterCar:
         Full node displacements = P @ q.
     edges : list of networks.Edge
         Elements between nodes (k1, network elements; tire and damper excluded).
+    kept : tuple of int
+        Node of each kept coordinate (0 sprung, 1 unsprung, then junctions).
     """
 
     structure: networks.Structure
@@ -112,6 +114,7 @@ class QuarterCar:
     net_K: np.ndarray = field(repr=False)
     P: np.ndarray = field(repr=False)
     edges: list = field(repr=False)
+    kept: tuple = ()
 
     @property
     def n_coords(self):
@@ -181,7 +184,7 @@ def build(structure, values=None):
     e = red.P.T @ _unit(n_nodes, 0, 1)
     r = red.P.T @ (p["kt"] * _unit(n_nodes, 1))
     return QuarterCar(structure, p, red.M, red.C, red.K, e, r,
-                      net[0][0], net[1][0], net[2][0], red.P, k1_edges + net_edges)
+                      net[0][0], net[1][0], net[2][0], red.P, k1_edges + net_edges, red.kept)
 
 
 def _unit(n, i, j=None):

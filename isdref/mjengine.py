@@ -1,0 +1,264 @@
+"""MuJoCo engine: the MJCF models of :mod:`isdref.mjcf` driven by the damping laws
+through ``mujoco.set_mjcb_control``.
+
+The control callback runs at every RK4 stage (MuJoCo calls it from each
+``mj_forwardSkip``, with ``d.time`` set to the stage time). It sets
+
+* ``ctrl[tire]`` to the road elevation at ``d.time``, linearly interpolated
+  between the samples (the input every isdref engine sees);
+* ``ctrl[damper]`` to the law's command, computed by
+  :func:`isdref.engine.damping_command` -- the fast engine's own measurement and
+  law code -- from the MuJoCo state mapped exactly onto the model's coordinates.
+
+The callback is process-global: :func:`control_callback` installs it for the
+duration of a ``with`` block and restores the previous one afterwards.
+"""
+from __future__ import annotations
+
+import contextlib
+import math
+
+import mujoco
+import numba
+from mujoco import rollout
+import numpy as np
+
+from . import controllers, engine, mjcf
+from .errors import IsdrefError
+
+SENSORS = ("body_acc", "travel", "tire_load")
+
+
+def load(structure, values=None):
+    """Compile the MJCF of a structure (generated for `values`) into an MjModel.
+
+    Returns
+    -------
+    model : mujoco.MjModel
+    layout : mjcf.Layout
+    """
+    lay = mjcf.layout(structure, values)
+    with control_callback(None):                # compiling runs mj_forward: no user callback
+        model = mujoco.MjModel.from_xml_string(mjcf.generate(structure, values))
+    return model, lay
+
+
+def _state_map(lay):
+    """Matrix taking [qpos, qvel] to the car's state [q, q']."""
+    n, nj = lay.T.shape
+    S = np.zeros((2 * n, 2 * nj))
+    S[:n, :nj] = lay.T
+    S[n:, nj:] = lay.T
+    return S
+
+
+def _reset(model, data, lay, z0):
+    """At rest on the road's initial elevation, springs unstretched, keyframe ctrl."""
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    data.qpos[:] = 0.0
+    data.qpos[0] = z0                          # zu = z_r(0); travel = theta = 0
+    data.ctrl[0] = z0
+
+
+# layout of the control context (one float64 array, so the compiled callback takes
+# few arguments): header, then the packed model, then the state map
+_N, _NJ, _LAW, _LAGGED, _PER_STEP, _DT, _C_LAST, _STAGE, _C1, _STEP = range(10)
+_HEADER = 10
+
+
+def _context(lay, ctrl, dt):
+    pk = engine.pack([lay.car])
+    n, nj = lay.T.shape
+    head = np.zeros(_HEADER)
+    head[_N], head[_NJ], head[_LAW] = n, nj, ctrl.index
+    head[_LAGGED], head[_PER_STEP] = ctrl.s1_loop == "lagged", ctrl.update == "step"
+    head[_DT] = dt
+    head[_C_LAST] = head[_C1] = ctrl.c_fixed if ctrl.law == "passive" else ctrl.cmin
+    parts = [head, ctrl.as_array(), [pk.k1[0], pk.fr[0], pk.gs[0], pk.kt[0]], pk.A0.ravel(),
+             pk.br.ravel(), pk.a1.ravel(), pk.fx.ravel(), _state_map(lay).ravel()]
+    return np.concatenate([np.asarray(x, dtype=float) for x in parts])
+
+
+@numba.njit(cache=True)
+def _control(ctx, z, c_rec, qpos, qvel, t, ctrl):
+    """One control-callback call: road at time t, then the shared damping law.
+
+    Writes ctrl[0] = z_r(t) (linear between samples) and ctrl[1] = c; records the
+    first-stage command of each step in c_rec.
+    """
+    n, nj = int(ctx[_N]), int(ctx[_NJ])
+    o = _HEADER
+    cp = ctx[o:o + 5].reshape((1, 5))
+    k1, fr, gs = ctx[o + 5:o + 6], ctx[o + 6:o + 7], ctx[o + 7:o + 8]
+    o += 9
+    A0 = ctx[o:o + 2 * n * n].reshape((1, n, 2 * n))
+    o += 2 * n * n
+    br, a1 = ctx[o:o + n].reshape((1, n)), ctx[o + n:o + 2 * n].reshape((1, n))
+    o += 2 * n
+    fx = ctx[o:o + 2 * n].reshape((1, 2 * n))
+    o += 2 * n
+    S = ctx[o:o + 4 * n * nj].reshape((2 * n, 2 * nj))
+    dt = ctx[_DT]
+    u = t / dt
+    k = min(max(int(math.floor(u + 1e-9)), 0), z.shape[0] - 2)
+    zr = z[k] + (u - k) * (z[k + 1] - z[k])
+    stage = int(ctx[_STAGE])
+    if ctx[_PER_STEP] != 0.0 and stage != 0:
+        c = ctx[_C1]
+    else:
+        x = np.zeros(2 * n)
+        for i in range(2 * n):
+            for j in range(nj):
+                x[i] += S[i, j] * qpos[j] + S[i, nj + j] * qvel[j]
+        c = engine.damping_command(A0, br, a1, fx, fr, gs, k1, x, zr, ctx[_C_LAST],
+                                   int(ctx[_LAW]), cp, ctx[_LAGGED] != 0.0)
+    if stage == 0:
+        ctx[_C1] = c
+        step = int(ctx[_STEP])
+        if step < c_rec.shape[0]:
+            c_rec[step] = c
+        ctx[_STEP] = step + 1
+    ctx[_STAGE] = (stage + 1) % 4
+    ctx[_C_LAST] = c
+    ctrl[0] = zr
+    ctrl[1] = c
+
+
+class _Control:
+    """The control callback: road interpolation and the shared damping law."""
+
+    def __init__(self, lay, ctrl, z, dt):
+        self.ctx = _context(lay, ctrl, dt)
+        self.z = np.ascontiguousarray(z, dtype=float)
+        self.c_rec = np.zeros(len(z) - 1)
+        self._data = self._views = None
+
+    def __call__(self, m, d):
+        if d is not self._data:                 # views into d's buffers stay valid
+            self._data, self._views = d, (d.qpos, d.qvel, d.ctrl)
+        qpos, qvel, ctrl = self._views
+        _control(self.ctx, self.z, self.c_rec, qpos, qvel, d.time, ctrl)
+
+
+@contextlib.contextmanager
+def control_callback(callback):
+    """Install `callback` as MuJoCo's control callback, restoring the previous one."""
+    previous = mujoco.get_mjcb_control()
+    mujoco.set_mjcb_control(callback)
+    try:
+        yield
+    finally:
+        mujoco.set_mjcb_control(previous)
+
+
+def simulate_path(structure, z, dt, law="passive", values=None, **options):
+    """Run one MuJoCo simulation on a given road path.
+
+    Parameters
+    ----------
+    structure : str
+    z : ndarray, (N + 1,)
+        Road samples in m at t_k = k dt.
+    dt : float
+        Time step in s (the model's RK4 timestep is set to it).
+    law : str
+        Damping law.
+    values : dict, optional
+        Parameter overrides.
+    **options
+        Further controller fields (v_tol, alpha, s1_loop, update).
+
+    Returns
+    -------
+    ndarray, (4, N)
+        Sensors body_acc (z component), travel, tire_load and the damper command
+        at t_0 .. t_{N-1} (values at the start of each step, as the fast engine).
+    """
+    model, lay = load(structure, values)
+    model.opt.timestep = dt
+    data = mujoco.MjData(model)
+    ctrl = controllers.for_structure(law, lay.car.params, **options)
+    cb = _Control(lay, ctrl, np.asarray(z, dtype=float), dt)
+    _reset(model, data, lay, z[0])
+    adr = {name: model.sensor(name).adr[0] for name in SENSORS}
+    n = len(z) - 1
+    out = np.empty((4, n))
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state = np.empty(mujoco.mj_stateSize(model, spec))
+    mujoco.mj_getState(model, data, state, spec)
+    with control_callback(cb):
+        # mj_step n times in C, recording the sensors of each step's initial state
+        _, sensordata = rollout.rollout(model, data, state[None], nstep=n)
+    sensordata = sensordata[0]
+    out[0] = sensordata[:, adr["body_acc"] + 2]
+    out[1] = sensordata[:, adr["travel"]]
+    out[2] = sensordata[:, adr["tire_load"]]
+    out[3] = cb.c_rec
+    _check_warnings(data)
+    if not np.all(np.isfinite(out)):
+        raise IsdrefError("MuJoCo simulation produced non-finite values")
+    return out
+
+
+def _check_warnings(data):
+    counts = {mujoco.mjtWarning(i).name: data.warning[i].number
+              for i in range(len(data.warning)) if data.warning[i].number}
+    if counts:
+        raise IsdrefError(f"MuJoCo raised warnings: {counts}")
+
+
+def linearize(structure, values=None, c=None, eps=1e-6):
+    """Continuous-time linearization of the MuJoCo model by central differences.
+
+    The state is [qpos, qvel], the input the tire actuator's ctrl (z_r), the
+    damper held at `c` (default: the parameter ``c``); outputs are the three
+    sensors. MuJoCo's forward dynamics of these models is linear, so central
+    differences are exact up to round-off (~eps_machine |f| / eps).
+
+    Returns
+    -------
+    A, B, C, D : ndarray
+    """
+    model, lay = load(structure, values)
+    data = mujoco.MjData(model)
+    c = lay.car.params["c"] if c is None else c
+    nq, nv = model.nq, model.nv
+    adr = [model.sensor(name).adr[0] + (2 if name == "body_acc" else 0) for name in SENSORS]
+
+    def f(x, u):
+        data.qpos[:], data.qvel[:] = x[:nq], x[nq:]
+        data.ctrl[:] = (u, c)
+        mujoco.mj_forward(model, data)
+        return np.concatenate((data.qvel, data.qacc)), data.sensordata[adr].copy()
+
+    x0 = np.zeros(nq + nv)
+    cols = [(np.eye(nq + nv)[i], 0.0) for i in range(nq + nv)] + [(np.zeros(nq + nv), 1.0)]
+    J = []
+    for dx, du in cols:
+        fp, yp = f(x0 + eps * dx, eps * du)
+        fm, ym = f(x0 - eps * dx, -eps * du)
+        J.append(np.concatenate((fp - fm, yp - ym)) / (2 * eps))
+    J = np.array(J).T
+    n = nq + nv
+    return J[:n, :n], J[:n, n:], J[n:, :n], J[n:, n:]
+
+
+def simulate(structure, values=None, law="passive", seeds=(0,), duration=100.0, dt=1e-3,
+             road=None, warmup=0.0, **options):
+    """The fast engine's :func:`~isdref.engine.simulate` for one parameter set, run
+    in MuJoCo: same roads (seeds), same law, same metrics code.
+
+    Returns
+    -------
+    engine.Result
+    """
+    from .road import Road, RoadStream
+    road = road or Road()
+    engine.check_run(duration, dt, warmup)
+    n_steps = int(round(duration / dt))
+    params = mjcf.layout(structure, values).car.params
+    hist = []
+    for seed in seeds:
+        z = RoadStream(road, dt, np.random.default_rng(int(seed))).take(n_steps, include_start=True)
+        hist.append(simulate_path(structure, z, dt, law, values, **options))
+    return engine.result_from_histories(hist, dt, params["cmin"], params["cmax"], seeds, warmup)

@@ -1,0 +1,122 @@
+"""MJCF models (menagerie style): generated == committed, load, step, interface, energy."""
+import mujoco
+import numpy as np
+import pytest
+
+from isdref import crosscheck, mjcf, mjengine, quartercar
+from isdref.errors import IsdrefError
+from isdref.networks import STRUCTURES, inerter, series, spring
+from isdref.road import Road
+
+NAMES = list(STRUCTURES)
+FILES = sorted(mjcf.MODEL_DIR.glob("*.xml"))
+
+
+def test_every_structure_has_a_committed_file():
+    assert [p.name for p in FILES] == [f"{n.lower()}.xml" for n in NAMES]
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_committed_file_equals_generator(name):
+    assert mjcf.path(name).read_text() == mjcf.generate(name), \
+        "regenerate with `isdref mjcf --write`"
+
+
+@pytest.mark.parametrize("path", FILES, ids=lambda p: p.name)
+def test_loads_with_plain_mujoco_and_has_the_interface(path):
+    m = mujoco.MjModel.from_xml_path(str(path))
+    assert [m.actuator(i).name for i in range(m.nu)] == ["tire", "damper"]
+    assert [m.sensor(i).name for i in range(m.nsensor)] == ["body_acc", "travel", "tire_load"]
+    assert m.key("passive").ctrl[1] == 1000.0
+    assert m.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+    assert np.all(m.opt.gravity == 0)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_masses_and_inertance_are_exact(name):
+    m = mujoco.MjModel.from_xml_path(str(mjcf.path(name)))
+    p = quartercar.build(name).params
+    lay = mjcf.layout(name)
+    # the mass each slide joint carries is ms and ms + mu (flywheels included)
+    assert m.body_subtreemass[m.body("chassis").id] == pytest.approx(p["ms"], rel=1e-15)
+    assert m.body_subtreemass[m.body("wheel").id] == pytest.approx(p["ms"] + p["mu"], rel=1e-15)
+    r = m.numeric("pinion_radius").data[0]
+    for f in lay.flywheels:
+        inertia = m.body_inertia[m.body(f"flywheel_{f.name}").id][1]
+        assert inertia / r**2 == pytest.approx(p["b"], rel=1e-14)           # b = I / r^2
+
+
+@pytest.mark.parametrize("path", FILES, ids=lambda p: p.name)
+def test_steps_without_warnings_and_keeps_energy_balance(path, rng):
+    # 10 s with a random road (through the control callback, linear between
+    # samples) and a random damper command held for 0.1 s at a time. Energy
+    # balance: E(T) - E(0) + int c v^2 dt = int Kt (z_r - z_u) z_r' dt, with E
+    # MuJoCo's kinetic + tendon-spring energy plus the tire spring's. Per-step
+    # trapezoidal quadrature of the powers has relative error ~(w dt)^2 / 12 with
+    # w ~ 69 rad/s (wheel hop): 4e-4 at the models' dt = 1e-3, 2.5e-5 at the
+    # dt = 2.5e-4 used here; tolerance 2e-4 of the work done.
+    m = mujoco.MjModel.from_xml_path(str(path))
+    m.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
+    m.opt.timestep = 2.5e-4
+    d = mujoco.MjData(m)
+    dt, n = m.opt.timestep, 40_000
+    z = Road().sample(n, dt, rng)
+    c = np.repeat(rng.uniform(0, 8000, n // 400), 400)
+    kt = m.numeric("param_kt").data[0]
+
+    def road(model, data):
+        u = data.time / dt
+        k = min(int(np.floor(u + 1e-9)), n - 1)
+        data.ctrl[0] = z[k] + (u - k) * (z[k + 1] - z[k])
+
+    d.qpos[0] = z[0]
+    zu, v, energy = np.empty(n + 1), np.empty(n + 1), np.empty(n + 1)
+    with mjengine.control_callback(road):
+        for k in range(n + 1):
+            zu[k], v[k] = d.qpos[0], d.qvel[1]
+            d.ctrl[1] = c[min(k, n - 1)]
+            mujoco.mj_step(m, d)                      # energy of the state at t_k
+            energy[k] = d.energy.sum() + 0.5 * kt * (zu[k] - z[min(k, n)]) ** 2
+    assert all(d.warning[i].number == 0 for i in range(len(d.warning)))
+    force = kt * (z - zu)                              # tire force on the wheel, t_0..t_n
+    slope = np.diff(z) / dt
+    work = np.sum(slope * 0.5 * (force[:-1] + force[1:])) * dt
+    dissipated = np.sum(c * 0.5 * (v[:-1] ** 2 + v[1:] ** 2)) * dt
+    stored = energy[n] - energy[0]
+    assert stored + dissipated - work == pytest.approx(0.0, abs=2e-4 * abs(work))
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_three_engine_crosscheck(name):
+    # the checks of `isdref crosscheck` on a 5 s road path (thresholds justified
+    # in isdref.crosscheck)
+    res = crosscheck.check_structure(name, duration=5.0)
+    failed = {k: v["error"] for k, v in res.items() if not v["pass"]}
+    assert not failed
+
+
+def test_callback_is_restored():
+    def mine(m, d):
+        pass
+    mujoco.set_mjcb_control(mine)
+    try:
+        z = Road().sample(50, 1e-3, np.random.default_rng(0))
+        mjengine.simulate_path("S3", z, 1e-3, "pdd")
+        assert mujoco.get_mjcb_control() is mine
+    finally:
+        mujoco.set_mjcb_control(None)
+
+
+def test_mujoco_engine_equals_fast_engine_metrics():
+    from isdref import engine
+    a = mjengine.simulate("S4", None, "pdd", [1, 2], 3.0)
+    b = engine.simulate("S4", None, "pdd", [1, 2], 3.0)
+    # same equations, tableau, inputs and law code: RMS agree to round-off
+    np.testing.assert_allclose(a.J, b.J, rtol=1e-9)
+    np.testing.assert_allclose(a.frac_min, b.frac_min, atol=2e-3)
+
+
+def test_pruned_network_still_builds():
+    # S4 with k4 = 0 carries no network force: the model is the plain k1 | c car
+    m = mujoco.MjModel.from_xml_string(mjcf.generate("S4", {"k4": 0.0}))
+    assert m.nq == 2 and m.ntendon == 1

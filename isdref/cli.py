@@ -10,7 +10,10 @@ import json
 import math
 import sys
 
-from . import controllers, crosscheck, engine, linear, mjcf, mjengine, networks, quartercar
+import numpy as np
+
+from . import (controllers, crosscheck, engine, linear, mjcf, mjengine, networks, optimize,
+               paper, quartercar, table2)
 from .errors import IsdrefError
 from .road import GRADES, Road
 
@@ -200,6 +203,54 @@ def _cmd_mjcf(args):
         raise IsdrefError("name a structure to print, or --write")
 
 
+def _cmd_table2(args):
+    res = table2.evaluate(seeds=args.seeds, duration=args.duration, dt=args.dt)
+    if args.json:
+        print(json.dumps({k: ({kk: vv for kk, vv in v.items() if kk != "cells"}
+                              if k != "analysis" else v) for k, v in res.items()}))
+    else:
+        print("\n".join(table2.format_text(res)))
+
+
+def _cmd_optimize(args):
+    structure = networks.get_structure(args.structure)
+    if not structure.semi_active:
+        raise IsdrefError(f"{structure.name} has nothing to optimize; choose S1-S4")
+    problem = optimize.DesignProblem(structure.name, tuple(range(args.seeds)), args.duration,
+                                     args.dt, args.k1_range, args.tire_constraint)
+    res = optimize.optimize(problem, args.algorithm, args.budget, args.seed)
+    fresh = tuple(range(1000, 1000 + args.check_seeds))
+    x = [res["params"][n] for n in problem.names]
+    J = engine.simulate(structure.name, res["params"], "pdd", fresh, 100.0, args.dt).J[0]
+    res["reevaluation"] = {"seeds": list(fresh), "duration": 100.0,
+                           **{k: float(np.sqrt((J[:, i] ** 2).mean())) for i, k in
+                              enumerate(("J1", "J2", "J3"))}}
+    mj = mjengine.simulate(structure.name, res["params"], "pdd", [fresh[0]], 20.0, args.dt).J[0, 0]
+    fast = engine.simulate(structure.name, res["params"], "pdd", [fresh[0]], 20.0, args.dt).J[0, 0]
+    res["mujoco"] = {"seed": fresh[0], "duration": 20.0,
+                     **{k: float(mj[i]) for i, k in enumerate(("J1", "J2", "J3"))},
+                     "max_rel_diff_vs_fast": float(np.max(np.abs(mj - fast) / fast))}
+    res["design_vector"] = x
+    if args.json:
+        print(json.dumps(res))
+    else:
+        _print_optimize(res)
+
+
+def _print_optimize(res):
+    print(f"{res['structure']} optimized with {res['algorithm']}: {res['n_evals']} evaluations in "
+          f"{res['seconds']:.1f} s ({res['evals_per_s']:.0f} evaluations/s)")
+    print("  " + ", ".join(f"{k} = {v:.6g}" for k, v in res["params"].items()))
+    print(f"  effective network T(s): {res['network']}"
+          + ("  (open: the network carries no force)" if res["network"] == "open" else ""))
+    lim = res["limits"]
+    for i, (k, u) in enumerate((("J1", "m/s^2"), ("J2", "m"), ("J3", "N"))):
+        print(f"  {k} {res[k]:.5g} {u} (bound {lim[i]:.5g}); fresh seeds: "
+              f"{res['reevaluation'][k]:.5g}; MuJoCo: {res['mujoco'][k]:.5g}")
+    print(f"  feasible: {res['feasible']}; active constraints: "
+          f"{', '.join(res['active_constraints']) or 'none'}")
+
+
 def _cmd_report(args):
     from . import report
     path = report.write(args.out)
@@ -245,6 +296,30 @@ def make_parser():
     p.add_argument("--write", action="store_true",
                    help="write mjmodels/s0.xml ... s4.xml from the network description")
     p.set_defaults(func=_cmd_mjcf)
+    p = sub.add_parser("table2", help="re-evaluate Table 2 with Monte Carlo bands and verdicts")
+    p.add_argument("--seeds", type=_positive_int, default=20, help="road seeds (20)")
+    p.add_argument("--duration", type=_positive, default=100.0, help="run length in s (100)")
+    p.add_argument("--dt", type=_positive, default=1e-3, help="RK4 step in s (0.001)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_cmd_table2)
+    p = sub.add_parser("optimize", help="PIO (or DE) design optimization, eqs. 22-24")
+    p.add_argument("structure", type=_structure, help="S1, S2, S3 or S4")
+    p.add_argument("--algorithm", choices=("pio", "de"), default="pio")
+    p.add_argument("--budget", type=_positive_int, default=1500,
+                   help="objective evaluations (1500)")
+    p.add_argument("--seed", type=_seed, default=0, help="optimizer seed (0)")
+    p.add_argument("--seeds", type=_positive_int, default=4,
+                   help="road seeds per evaluation, common to all candidates (4)")
+    p.add_argument("--duration", type=_positive, default=50.0, help="run length in s (50)")
+    p.add_argument("--dt", type=_positive, default=1e-3, help="RK4 step in s (0.001)")
+    p.add_argument("--k1-range", choices=paper.K1_READINGS, default="constraint_line",
+                   help="k1 bounds: [10000, 25000] (constraint_line) or [15000, 25000] (prose)")
+    p.add_argument("--tire-constraint", choices=optimize.TIRE_READINGS, default="absolute",
+                   help="J3 <= 1216.7 N (absolute) or scaled by S0's J3 on the same roads")
+    p.add_argument("--check-seeds", type=_positive_int, default=8,
+                   help="fresh road seeds for re-evaluating the optimum (8)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_cmd_optimize)
     p = sub.add_parser("report", help="write the validation report")
     p.add_argument("--out", default="report", help="output folder (default: ./report)")
     p.set_defaults(func=_cmd_report)

@@ -115,3 +115,38 @@ def test_simulate_bad_input(args, message):
     assert out.returncode == 2, out.stdout
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0] and "Traceback" not in out.stderr
+
+
+def test_table2_json_keys():
+    out = run("table2", "--seeds", "3", "--duration", "5", "--json")
+    assert out.returncode == 0, out.stderr
+    res = json.loads(out.stdout)
+    for name in ("S0", "S1", "S2", "S3", "S4"):
+        assert set(res[name]) >= {"paper", "computed", "band", "verdict"}
+        assert set(res[name]["computed"]) == {"J1", "J2", "J3"}
+    assert [f["claim"] for f in res["analysis"]["findings"]] == ["C1", "C2", "C3"]
+
+
+def test_optimize_json_small():
+    out = run("optimize", "S2", "--budget", "40", "--seeds", "1", "--duration", "3",
+              "--check-seeds", "1", "--json")
+    assert out.returncode == 0, out.stderr
+    res = json.loads(out.stdout)
+    assert set(res) >= {"params", "J1", "J2", "J3", "feasible", "active_constraints",
+                        "reevaluation", "mujoco"}
+    assert res["mujoco"]["max_rel_diff_vs_fast"] < 1e-8
+
+
+@pytest.mark.parametrize("args, message", [
+    (("optimize", "S0"), "nothing to optimize"),
+    (("optimize", "S4", "--algorithm", "ga"), "invalid choice"),
+    (("optimize", "S4", "--budget", "5"), "budget"),
+    (("optimize", "S4", "--tire-constraint", "soft"), "invalid choice"),
+    (("table2", "--seeds", "0"), ">= 1"),
+    (("table2", "--duration", "nan"), "finite"),
+])
+def test_optimize_table2_bad_input(args, message):
+    out = run(*args)
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0]

@@ -1,0 +1,301 @@
+"""Pigeon-inspired optimization (eqs. 15-21) and the design problem (eqs. 22-24).
+
+PIO (Duan & Qiao 2014), as the paper describes it, with the choices the paper
+leaves open made explicit (DIGEST section 6):
+
+* map-and-compass phase, k = 1 .. nc1 (eqs. 15-17):
+  V_i <- V_i exp(-R k) + rand (X_g - X_i),  X_i <- X_i + V_i;
+* landmark phase, k = nc1 + 1 .. nc1 + nc2 (eqs. 18-21): sort by fitness, keep
+  the better half (never fewer than 2 pigeons), centre
+  X_c = sum X_i F(X_i) / sum F(X_i) (the printed extra division by Np is the
+  known slip of the original paper and is not applied), X_i <- X_i + rand (X_c - X_i);
+* rand: independent U(0, 1) per pigeon and dimension; X_g: best point seen;
+* fitness for minimization: F = 1 / (f + 1e-12), f the (penalized) objective > 0;
+* bounds: positions are clipped to the box after every move (velocities kept);
+* the search runs in coordinates scaled to [0, 1] per variable;
+* it stops when the evaluation budget is spent.
+
+Design problem: minimize J1 subject to J1 <= Jpass, J2 <= [fd]/3, J3 <= G/3
+(eq. 23), over k1, the network's parameters, cmax and cmin within eq. 24's bounds,
+with every candidate simulated on the same roads (common random numbers). The
+constraints enter as a static penalty f = J1 + MU * sum_j max(0, J_j / bound_j - 1)
+(and the same for cmin > cmax), MU = 10 m/s^2, large against any J1 in play.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import differential_evolution
+
+from . import engine, networks, paper
+from .errors import IsdrefError
+from .road import Road
+
+MU = 10.0                      # m/s^2 per unit of relative constraint violation
+TIRE_READINGS = ("absolute", "relative")
+
+
+@dataclass
+class OptResult:
+    """Best point of an optimization run.
+
+    Attributes
+    ----------
+    x : ndarray
+        Best point (original units).
+    f : float
+        Its objective value.
+    n_evals : int
+        Objective evaluations spent.
+    history : list of float
+        Best value after each iteration (generation).
+    """
+
+    x: np.ndarray
+    f: float
+    n_evals: int
+    history: list
+
+
+def pio(fun, lower, upper, budget=1500, n_pigeons=30, nc1=None, nc2=10, R=0.05, seed=0,
+        x0=None):
+    """Minimize a batch objective with pigeon-inspired optimization (eqs. 15-21).
+
+    Parameters
+    ----------
+    fun : callable
+        ``fun(X) -> f`` for X of shape (m, d), returning m values (lower is better;
+        must be > -1e-12 for the fitness transform).
+    lower, upper : array_like
+        Box bounds (d,).
+    budget : int
+        Largest number of evaluations.
+    n_pigeons : int
+        Initial population Np.
+    nc1 : int, optional
+        Map-and-compass iterations (default: what the budget leaves after nc2
+        landmark iterations).
+    nc2 : int
+        Landmark iterations.
+    R : float
+        Map-and-compass factor of eq. 16 (not given by the paper; 0.05 keeps the
+        velocity memory for ~20 iterations: on the test functions it beat 0.2, the
+        common choice, which collapses the flock onto X_g within a few iterations).
+    seed : int
+    x0 : array_like, optional
+        A point to include in the initial population.
+
+    Returns
+    -------
+    OptResult
+    """
+    lower, upper = np.asarray(lower, float), np.asarray(upper, float)
+    if lower.shape != upper.shape or np.any(upper < lower):
+        raise IsdrefError("PIO bounds must have equal shapes with upper >= lower")
+    if budget < n_pigeons or n_pigeons < 2:
+        raise IsdrefError(f"PIO needs n_pigeons >= 2 and budget >= n_pigeons ({n_pigeons})")
+    rng = np.random.default_rng(seed)
+    d = lower.size
+    span = np.where(upper > lower, upper - lower, 1.0)
+    scale = lambda u: lower + u * span                       # noqa: E731
+    landmark_cost = sum(max(math.ceil(n_pigeons / 2**k), 2) for k in range(1, nc2 + 1))
+    if nc1 is None:
+        nc1 = max((budget - n_pigeons - landmark_cost) // n_pigeons, 1)
+    U = rng.uniform(size=(n_pigeons, d))
+    if x0 is not None:
+        U[0] = np.clip((np.asarray(x0, float) - lower) / span, 0, 1)
+    V = np.zeros_like(U)
+    f = np.asarray(fun(scale(U)), float)
+    n_evals = n_pigeons
+    best = int(np.argmin(f))
+    g, fg = U[best].copy(), f[best]
+    history = [fg]
+    for k in range(1, nc1 + 1):                              # map and compass, eqs. 15-17
+        if n_evals + len(U) > budget:
+            break
+        V = V * math.exp(-R * k) + rng.uniform(size=U.shape) * (g - U)
+        U = np.clip(U + V, 0.0, 1.0)
+        f = np.asarray(fun(scale(U)), float)
+        n_evals += len(U)
+        i = int(np.argmin(f))
+        if f[i] < fg:
+            g, fg = U[i].copy(), f[i]
+        history.append(fg)
+    for _ in range(nc2):                                     # landmark, eqs. 18-21
+        order = np.argsort(f, kind="stable")
+        keep = max(math.ceil(len(U) / 2), 2)                 # eq. 19
+        U, f = U[order[:keep]], f[order[:keep]]
+        if n_evals + len(U) > budget:
+            break
+        F = 1.0 / (f + 1e-12)
+        centre = (U * F[:, None]).sum(axis=0) / F.sum()      # eq. 20
+        U = np.clip(U + rng.uniform(size=U.shape) * (centre - U), 0.0, 1.0)   # eq. 21
+        f = np.asarray(fun(scale(U)), float)
+        n_evals += len(U)
+        i = int(np.argmin(f))
+        if f[i] < fg:
+            g, fg = U[i].copy(), f[i]
+        history.append(fg)
+    return OptResult(scale(g), float(fg), n_evals, history)
+
+
+def de(fun, lower, upper, budget=1500, popsize=30, seed=0, x0=None):
+    """scipy's differential evolution on the same batch objective and budget.
+
+    Returns
+    -------
+    OptResult
+    """
+    lower, upper = np.asarray(lower, float), np.asarray(upper, float)
+    d = lower.size
+    pop = max(popsize // d, 1) * d                 # scipy's popsize is a multiplier of d
+    maxiter = max(budget // pop - 1, 1)
+    history, count = [], [0]
+
+    def vec(X):                                    # scipy passes (d, m) when vectorized
+        X = np.atleast_2d(X.T)
+        count[0] += len(X)
+        return np.asarray(fun(X), float)
+
+    res = differential_evolution(vec, list(zip(lower, upper)), popsize=max(popsize // d, 1),
+                                 maxiter=maxiter, seed=seed, polish=False, vectorized=True,
+                                 updating="deferred", tol=0, x0=x0,
+                                 callback=lambda intermediate_result: history.append(
+                                     float(intermediate_result.fun)))
+    return OptResult(np.asarray(res.x), float(res.fun), count[0], history)
+
+
+# --- the design problem ------------------------------------------------------------------
+
+def _design_vars(structure):
+    """Optimized parameters in Table 2's order: k1, network, cmax, cmin."""
+    return ("k1",) + networks.get_structure(structure).network_params + ("cmax", "cmin")
+
+
+@dataclass
+class DesignProblem:
+    """Eqs. 22-24 for one structure, evaluated on common random roads.
+
+    Parameters
+    ----------
+    structure : str
+        'S1' ... 'S4'.
+    seeds : sequence of int
+        Road seeds shared by every candidate.
+    duration, dt : float
+        Simulated time and step in s.
+    k1_reading : {'constraint_line', 'prose'}
+        Which k1 range of the paper (see :func:`isdref.paper.bounds`).
+    tire_reading : {'absolute', 'relative'}
+        J3 <= G/3 as printed, or J3 <= (G/3 / J3_S0,paper) * J3_S0 on the same roads
+        (the same scaling is applied to Jpass: J1 <= (Jpass / J1_S0,paper) * J1_S0).
+    road : road.Road, optional
+    """
+
+    structure: str
+    seeds: tuple = (0, 1, 2, 3)
+    duration: float = 50.0
+    dt: float = 1e-3
+    k1_reading: str = "constraint_line"
+    tire_reading: str = "absolute"
+    road: Road | None = None
+
+    def __post_init__(self):
+        s = networks.get_structure(self.structure)
+        if not s.semi_active:
+            raise IsdrefError(f"{s.name} has nothing to optimize; choose S1-S4")
+        self.structure = s.name
+        if self.k1_reading not in paper.K1_READINGS:
+            raise IsdrefError(f"k1 reading must be one of {paper.K1_READINGS}")
+        if self.tire_reading not in TIRE_READINGS:
+            raise IsdrefError(f"tire-load reading must be one of {TIRE_READINGS}")
+        self.road = self.road or Road()
+        self.names = _design_vars(self.structure)
+        b = paper.bounds(self.k1_reading)
+        self.lower = np.array([b[n][0] for n in self.names])
+        self.upper = np.array([b[n][1] for n in self.names])
+        self.n_evals = 0
+        self.limits = self._limits()
+
+    def _limits(self):
+        """Bounds of J1, J2, J3 (eq. 23) under the chosen reading."""
+        c = paper.constraints()
+        lim = np.array([c["J1_max"]["value"], c["J2_max"]["value"], c["J3_max"]["value"]])
+        if self.tire_reading == "relative":
+            t2 = paper.table2()["S0"]
+            s0 = self.simulate_s0()
+            lim[0] *= s0[0] / t2["J1"]
+            lim[2] *= s0[2] / t2["J3"]
+        return lim
+
+    def simulate_s0(self):
+        """S0's pooled J1-J3 on the problem's roads."""
+        r = engine.simulate("S0", None, "passive", self.seeds, self.duration, self.dt, self.road)
+        return np.sqrt((r.J[0] ** 2).mean(axis=0))
+
+    def params(self, x):
+        """Parameter dict of a design vector (cmin capped at cmax)."""
+        p = dict(zip(self.names, (float(v) for v in x)))
+        p["cmin"] = min(p["cmin"], p["cmax"])
+        return p
+
+    def evaluate(self, X, seeds=None):
+        """Pooled J1-J3 (RMS over all seeds' samples) of design vectors X (m, d)."""
+        X = np.atleast_2d(X)
+        res = engine.simulate(self.structure, [self.params(x) for x in X], "pdd",
+                              seeds or self.seeds, self.duration, self.dt, self.road)
+        self.n_evals += len(X)
+        return np.sqrt((res.J ** 2).mean(axis=1))
+
+    def penalized(self, X):
+        """f = J1 + MU * (relative violations of eq. 23 and of cmin <= cmax)."""
+        X = np.atleast_2d(X)
+        J = self.evaluate(X)
+        viol = np.maximum(J / self.limits - 1.0, 0.0).sum(axis=1)
+        i_min, i_max = self.names.index("cmin"), self.names.index("cmax")
+        viol += np.maximum(X[:, i_min] - X[:, i_max], 0.0) / 1e4
+        return J[:, 0] + MU * viol
+
+    def active(self, J, rtol=0.01):
+        """Names of the constraints within `rtol` of their bound or beyond it."""
+        names = ("J1 <= Jpass", "J2 <= fd/3", "J3 <= G/3")
+        return [n for n, j, lim in zip(names, J, self.limits) if j >= (1 - rtol) * lim]
+
+    def paper_point(self):
+        """Table 2's optimum as a design vector."""
+        p = paper.default_params(self.structure)
+        return np.array([p[n] for n in self.names])
+
+
+def optimize(problem, algorithm="pio", budget=1500, seed=0, **kwargs):
+    """Run PIO or DE on a design problem.
+
+    Returns
+    -------
+    dict
+        ``params``, ``J1``-``J3`` on the optimization roads, ``feasible``,
+        ``active_constraints``, ``limits``, ``n_evals``, ``seconds``,
+        ``evals_per_s``, ``history``.
+    """
+    if algorithm not in ("pio", "de"):
+        raise IsdrefError(f"unknown algorithm {algorithm!r}; choose pio or de")
+    t = time.perf_counter()
+    run = pio if algorithm == "pio" else de
+    res = run(problem.penalized, problem.lower, problem.upper, budget=budget, seed=seed,
+              **kwargs)
+    seconds = time.perf_counter() - t
+    J = problem.evaluate(res.x[None])[0]
+    params = problem.params(res.x)
+    net = networks.get_structure(problem.structure).network(params)
+    return {
+        "structure": problem.structure, "algorithm": algorithm,
+        "params": params, "network": networks.describe(net),
+        "J1": float(J[0]), "J2": float(J[1]),
+        "J3": float(J[2]), "feasible": bool(np.all(J <= problem.limits * (1 + 1e-12))),
+        "active_constraints": problem.active(J), "limits": problem.limits.tolist(),
+        "objective": res.f, "n_evals": res.n_evals, "seconds": seconds,
+        "evals_per_s": res.n_evals / seconds, "history": res.history,
+    }

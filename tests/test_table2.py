@@ -1,0 +1,51 @@
+"""Table 2 regression pinned against the golden file.
+
+Regenerate the golden file (after a deliberate change of the model) with
+    .venv/bin/isdref table2 --seeds 8 --duration 50 --json > validation/golden/table2.json
+"""
+import json
+from pathlib import Path
+
+import pytest
+
+from isdref import table2
+
+GOLDEN = Path(__file__).resolve().parents[1] / "validation" / "golden" / "table2.json"
+
+
+@pytest.fixture(scope="module")
+def result():
+    return table2.evaluate(seeds=8, duration=50.0)
+
+
+@pytest.fixture(scope="module")
+def golden():
+    return json.loads(GOLDEN.read_text())
+
+
+@pytest.mark.parametrize("name", ["S0", "S1", "S2", "S3", "S4"])
+def test_computed_values_match_golden(result, golden, name):
+    # deterministic runs (fixed seeds); 1e-9 relative allows only for a different
+    # BLAS/compiler rounding, not for any change of the model
+    for k in ("J1", "J2", "J3"):
+        assert result[name]["computed"][k] == pytest.approx(golden[name]["computed"][k], rel=1e-9)
+        assert result[name]["paper"][k] == golden[name]["paper"][k]
+    assert result[name]["verdict"] == golden[name]["verdict"]
+
+
+def test_findings_match_golden(result, golden):
+    ours = {f["claim"]: f["verdict"] for f in result["analysis"]["findings"]}
+    assert ours == {f["claim"]: f["verdict"] for f in golden["analysis"]["findings"]}
+    assert ours == {"C1": "partly reproduced", "C2": "not reproduced", "C3": "not reproduced"}
+
+
+def test_s0_exact_row(result):
+    s0 = result["analysis"]["s0_exact"]
+    assert s0["J1"]["exact"] == pytest.approx(1.8692328522976, rel=1e-10)
+    # the paper's row is a plausible single-run value only for runs of ~10 s or less
+    assert 5 < s0["J1"]["longest_plausible_run_s"] < 20
+
+
+def test_s4_network_does_not_matter(result):
+    # k4 = 5 N/m: removing S4's network moves J1 by less than 0.1 %
+    assert abs(result["analysis"]["ablations"]["S4"]["network removed"]["change_pct"]) < 0.1

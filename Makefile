@@ -15,6 +15,7 @@ report: $(BIN)/.installed       ## the main job: the validation report in ./repo
 	$(BIN)/isdref report --out report
 
 test: $(BIN)/.installed         ## the default test run (< 10 min)
+	bash .ci/system-deps
 	$(BIN)/python -m pytest -q
 
 test-slow: $(BIN)/.installed    ## the long checks marked slow

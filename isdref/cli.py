@@ -8,12 +8,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
+from pathlib import Path
 
-import numpy as np
-
-from . import (controllers, crosscheck, engine, linear, mjcf, mjengine, networks, optimize,
-               paper, quartercar, table2)
+from . import controllers, networks, optimize, paper
 from .errors import IsdrefError
 from .road import GRADES, Road
 
@@ -79,6 +78,7 @@ def _add_model_args(p):
 
 
 def _print_linear(res):
+    from .linear import STATIONARY_DAMPING
     print(f"{res['structure']}  T = {res['network']}  (fixed damper c = {res['damping']:g} N s/m)")
     print(f"road: grade {res['road']['grade']}, u = {res['road']['speed']:g} m/s")
     print(f"  {'J1  RMS body acceleration':32s} {res['J1']:12.6g} m/s^2")
@@ -87,11 +87,12 @@ def _print_linear(res):
     print(f"  {'smallest modal damping ratio':32s} {res['min_damping_ratio']:12.3g}"
           f"  at {res['min_damping_freq_hz']:.3g} Hz")
     if not res["stationary"]:
-        print(f"  warning: damping ratio below {linear.STATIONARY_DAMPING:g}: the RMS above is "
+        print(f"  warning: damping ratio below {STATIONARY_DAMPING:g}: the RMS above is "
               "the exact stationary value, but no finite simulation approaches it")
 
 
 def _cmd_linear(args):
+    from . import linear
     road = Road(grade=args.grade, speed=args.speed)
     res = linear.summary(args.structure, _parse_set(args.set), args.damping, road)
     if args.json:
@@ -102,6 +103,7 @@ def _cmd_linear(args):
 
 def _weak_mode(car, law):
     """The least-damped linear mode over the damper settings a law can use."""
+    from . import linear
     settings = [car.params["c"]] if law == "passive" else [car.params["cmin"], car.params["cmax"]]
     worst = max((linear.modes(car, c) for c in settings), key=lambda m: m.min_damping_ratio)
     if worst.min_damping_ratio >= linear.STATIONARY_DAMPING:
@@ -111,6 +113,7 @@ def _weak_mode(car, law):
 
 
 def _cmd_simulate(args):
+    from . import engine, mjengine, quartercar
     structure = networks.get_structure(args.structure)
     law = args.controller or ("pdd" if structure.semi_active else "passive")
     values = _parse_set(args.set)
@@ -184,6 +187,7 @@ def _seed(text):
 
 
 def _cmd_crosscheck(args):
+    from . import crosscheck
     results = crosscheck.run()
     if args.json:
         print(json.dumps(results))
@@ -194,6 +198,7 @@ def _cmd_crosscheck(args):
 
 
 def _cmd_mjcf(args):
+    from . import mjcf
     if args.write:
         for path in mjcf.write_all():
             print(f"wrote {path}")
@@ -204,6 +209,7 @@ def _cmd_mjcf(args):
 
 
 def _cmd_table2(args):
+    from . import table2
     res = table2.evaluate(seeds=args.seeds, duration=args.duration, dt=args.dt)
     if args.json:
         print(json.dumps({k: ({kk: vv for kk, vv in v.items() if kk != "cells"}
@@ -213,6 +219,9 @@ def _cmd_table2(args):
 
 
 def _cmd_optimize(args):
+    import numpy as np
+
+    from . import engine, mjengine
     structure = networks.get_structure(args.structure)
     if not structure.semi_active:
         raise IsdrefError(f"{structure.name} has nothing to optimize; choose S1-S4")
@@ -251,10 +260,31 @@ def _print_optimize(res):
           f"{', '.join(res['active_constraints']) or 'none'}")
 
 
+def _cmd_inspect(args):
+    from . import inspect_mjcf
+    if args.render:
+        inspect_mjcf.prepare_gl()
+        out = Path(args.render)
+        if out.suffix.lower() != ".png":
+            raise IsdrefError(f"--render writes a PNG file; got {args.render!r}")
+        if not out.parent.exists():
+            raise IsdrefError(f"--render: folder {str(out.parent)!r} does not exist")
+    res = inspect_mjcf.inspect(args.path)
+    if args.render:
+        inspect_mjcf.render(args.path, args.render)
+        res["render"] = str(args.render)
+    if args.json:
+        print(json.dumps(res))
+    else:
+        print("\n".join(inspect_mjcf.format_text(res)))
+        if args.render:
+            print(f"rendered to {args.render} (MuJoCo offscreen, {os.environ.get('MUJOCO_GL')})")
+
+
 def _cmd_report(args):
     from . import report
-    path = report.write(args.out)
-    print(f"report written to {path}")
+    path = report.write(args.out, args.profile)
+    print(f"report ({args.profile} profile) written to {path / 'index.html'}")
 
 
 def make_parser():
@@ -320,8 +350,15 @@ def make_parser():
                    help="fresh road seeds for re-evaluating the optimum (8)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_optimize)
+    p = sub.add_parser("inspect", help="list an MJCF model and reconstruct its network")
+    p.add_argument("path", help="an MJCF file, e.g. mjmodels/s3.xml")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--render", metavar="OUT.png", help="draw the model offscreen to a PNG")
+    p.set_defaults(func=_cmd_inspect)
     p = sub.add_parser("report", help="write the validation report")
     p.add_argument("--out", default="report", help="output folder (default: ./report)")
+    p.add_argument("--profile", choices=("quick", "full"), default="quick",
+                   help="quick (< 5 min) or full (< 30 min) statistics (quick)")
     p.set_defaults(func=_cmd_report)
     return parser
 

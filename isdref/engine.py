@@ -30,7 +30,6 @@ import numba
 import numpy as np
 
 from . import controllers, quartercar
-from .controllers import Controller
 from .errors import IsdrefError
 from .road import Road, RoadStream
 

@@ -208,26 +208,32 @@ def _check_warnings(data):
 
 
 def linearize(structure, values=None, c=None, eps=1e-6):
-    """Continuous-time linearization of the MuJoCo model by central differences.
+    """Continuous-time linearization of a structure's generated MuJoCo model
+    (see :func:`linearize_model`); the damper is held at `c` (default: ``c``)."""
+    model, lay = load(structure, values)
+    return linearize_model(model, lay.car.params["c"] if c is None else c, eps)
+
+
+def linearize_model(model, c, eps=1e-6):
+    """Continuous-time linearization of an MJCF suspension model by central differences.
 
     The state is [qpos, qvel], the input the tire actuator's ctrl (z_r), the
-    damper held at `c` (default: the parameter ``c``); outputs are the three
-    sensors. MuJoCo's forward dynamics of these models is linear, so central
+    damper held at `c` N s/m; outputs are the three sensors (body_acc's vertical
+    component). MuJoCo's forward dynamics of these models is linear, so central
     differences are exact up to round-off (~eps_machine |f| / eps).
 
     Returns
     -------
     A, B, C, D : ndarray
     """
-    model, lay = load(structure, values)
     data = mujoco.MjData(model)
-    c = lay.car.params["c"] if c is None else c
     nq, nv = model.nq, model.nv
     adr = [model.sensor(name).adr[0] + (2 if name == "body_acc" else 0) for name in SENSORS]
+    i_tire, i_damper = model.actuator("tire").id, model.actuator("damper").id
 
     def f(x, u):
         data.qpos[:], data.qvel[:] = x[:nq], x[nq:]
-        data.ctrl[:] = (u, c)
+        data.ctrl[i_tire], data.ctrl[i_damper] = u, c
         mujoco.mj_forward(model, data)
         return np.concatenate((data.qvel, data.qacc)), data.sensordata[adr].copy()
 

@@ -50,6 +50,12 @@ def bounds(k1_reading="constraint_line"):
     return out
 
 
+def fig4_ranges():
+    """Damping ranges of Fig. 4 in N s/m: ``{'cmax': (lo, hi), 'cmin': (lo, hi)}``."""
+    raw = _load("constraints")["fig4"]
+    return {"cmax": tuple(raw["cmax"]), "cmin": tuple(raw["cmin"])}
+
+
 def claims():
     """Claims C1-C7 (DIGEST section 7)."""
     return _load("claims")

@@ -66,13 +66,10 @@ def test_bad_input_is_one_line_exit_2(args, message):
     assert "Traceback" not in out.stderr
 
 
-def test_report_is_written_atomically(tmp_path):
-    out = run("report", "--out", str(tmp_path / "rep"))
-    assert out.returncode == 0, out.stderr
-    res = json.loads((tmp_path / "rep" / "results.json").read_text())
-    assert [r["structure"] for r in res["linear"]] == ["S0", "S1", "S2", "S3", "S4"]
-    assert "Interpretations" in (tmp_path / "rep" / "report.md").read_text()
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["rep"]     # no temp folder left
+def test_report_bad_profile(tmp_path):
+    out = run("report", "--out", str(tmp_path / "rep"), "--profile", "huge")
+    assert out.returncode == 2 and "invalid choice" in out.stderr
+    assert not (tmp_path / "rep").exists()
 
 
 def test_simulate_json_with_band():

@@ -1,7 +1,6 @@
 """Damping laws (eq. 12 and the baselines)."""
 import math
 
-import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st

@@ -4,8 +4,7 @@ import numpy as np
 import pytest
 
 from isdref import crosscheck, mjcf, mjengine, quartercar
-from isdref.errors import IsdrefError
-from isdref.networks import STRUCTURES, inerter, series, spring
+from isdref.networks import STRUCTURES
 from isdref.road import Road
 
 NAMES = list(STRUCTURES)

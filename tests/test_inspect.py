@@ -1,0 +1,77 @@
+"""`isdref inspect`: listing, network reconstruction, bad files, rendering."""
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from isdref import inspect_mjcf, mjcf
+from isdref.errors import IsdrefError
+from isdref.networks import STRUCTURES
+
+
+@pytest.mark.parametrize("name", list(STRUCTURES))
+def test_committed_models_implement_their_structure(name):
+    res = inspect_mjcf.inspect(mjcf.path(name))
+    assert res["structure"] == name and res["implements"]
+    # the frequency responses agree to round-off (threshold of the crosscheck)
+    assert res["freq_response_error"] < 1e-8
+    assert all(c["matches_file"] and c["matches_table2"] for c in res["comparison"])
+    if name in ("S2", "S3", "S4"):
+        f = res["flywheels"][0]
+        assert f["I"] / f["r"] ** 2 == pytest.approx(res["reconstructed"]["b"], rel=1e-14)
+
+
+def test_tampered_model_is_caught(tmp_path):
+    # a wrong tendon coefficient (r -> 2r) is a different network: detected dynamically
+    text = mjcf.generate("S3").replace('joint="theta_b" coef="0.02"', 'joint="theta_b" coef="0.04"')
+    path = tmp_path / "s3_bad.xml"
+    path.write_text(text)
+    res = inspect_mjcf.inspect(path)
+    assert not res["implements"] and res["freq_response_error"] > 1e-3
+
+
+def test_changed_parameter_is_flagged(tmp_path):
+    path = tmp_path / "s4_b.xml"
+    path.write_text(mjcf.generate("S4", {"b": 1000.0}))
+    res = inspect_mjcf.inspect(path)
+    b = next(c for c in res["comparison"] if c["parameter"] == "b")
+    assert res["implements"] and b["matches_file"] and not b["matches_table2"]
+
+
+@pytest.mark.parametrize("content, message", [
+    ("not xml at all", "not a valid MJCF"),
+    ("<mujoco><worldbody><body><joint type='slide'/><geom size='.1'/></body></worldbody>"
+     "</mujoco>", "not an isdref suspension model"),
+])
+def test_not_a_suspension(tmp_path, content, message):
+    path = tmp_path / "x.xml"
+    path.write_text(content)
+    with pytest.raises(IsdrefError, match=message):
+        inspect_mjcf.inspect(path)
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "isdref.cli", *args], capture_output=True,
+                          text=True, timeout=120)
+
+
+def test_cli_inspect_and_bad_files(tmp_path):
+    out = _cli("inspect", str(mjcf.path("S4")))
+    assert out.returncode == 0 and "implements S4" in out.stdout and "b = I/r^2 = 3665" in out.stdout
+    for args in (("inspect", str(tmp_path / "missing.xml")), ("inspect", __file__),
+                 ("inspect", str(mjcf.path("S1")), "--render", str(tmp_path / "x.jpg"))):
+        bad = _cli(*args)
+        assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1, bad.stderr
+
+
+def test_render(tmp_path):
+    import ctypes.util
+    if not ctypes.util.find_library("OSMesa"):
+        pytest.skip("libosmesa6 not installed (make test installs it as root)")
+    png = tmp_path / "s3.png"
+    out = _cli("inspect", str(mjcf.path("S3")), "--render", str(png))
+    assert out.returncode == 0, out.stderr
+    from matplotlib import image
+    img = image.imread(png)
+    assert img.shape[:2] == (480, 640) and np.std(img) > 0.02        # not a blank frame

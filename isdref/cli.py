@@ -37,21 +37,26 @@ def _parse_set(items):
     return values
 
 
-def _finite_nonneg(text):
+def _number(text, kind=float, low=0.0, strict=False):
+    """Parse an option value of type `kind` that must be >= low (> low if strict)."""
     try:
-        v = float(text)
+        v = kind(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(v) or v < 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number >= 0")
+        what = "a number" if kind is float else "a whole number"
+        raise argparse.ArgumentTypeError(f"{text!r} is not {what}") from None
+    if kind is float and not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number")
+    if v < low or (strict and v == low):
+        raise argparse.ArgumentTypeError(f"{text!r} must be {'>' if strict else '>='} {low:g}")
     return v
+
+
+def _finite_nonneg(text):
+    return _number(text)
 
 
 def _positive(text):
-    v = _finite_nonneg(text)
-    if v == 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
-    return v
+    return _number(text, strict=True)
 
 
 def _grade(text):
@@ -167,23 +172,11 @@ def _print_simulate(out):
 
 
 def _positive_int(text):
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if v <= 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be >= 1")
-    return v
+    return _number(text, int, 1)
 
 
 def _seed(text):
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
-    return v
+    return _number(text, int, 0)
 
 
 def _cmd_crosscheck(args):

@@ -108,38 +108,36 @@ def pio(fun, lower, upper, budget=1500, n_pigeons=30, nc1=None, nc2=10, R=0.05, 
     if x0 is not None:
         U[0] = np.clip((np.asarray(x0, float) - lower) / span, 0, 1)
     V = np.zeros_like(U)
-    f = np.asarray(fun(scale(U)), float)
-    n_evals = n_pigeons
-    best = int(np.argmin(f))
-    g, fg = U[best].copy(), f[best]
-    history = [fg]
-    for k in range(1, nc1 + 1):                              # map and compass, eqs. 15-17
-        if n_evals + len(U) > budget:
-            break
-        V = V * math.exp(-R * k) + rng.uniform(size=U.shape) * (g - U)
-        U = np.clip(U + V, 0.0, 1.0)
+    state = {"g": None, "fg": np.inf, "n": 0, "history": []}
+
+    def evaluate(U):
+        """Objective of every pigeon; X_g tracks the best point seen."""
         f = np.asarray(fun(scale(U)), float)
-        n_evals += len(U)
+        state["n"] += len(U)
         i = int(np.argmin(f))
-        if f[i] < fg:
-            g, fg = U[i].copy(), f[i]
-        history.append(fg)
+        if f[i] < state["fg"]:
+            state["g"], state["fg"] = U[i].copy(), f[i]
+        state["history"].append(state["fg"])
+        return f
+
+    f = evaluate(U)
+    for k in range(1, nc1 + 1):                              # map and compass, eqs. 15-17
+        if state["n"] + len(U) > budget:
+            break
+        V = V * math.exp(-R * k) + rng.uniform(size=U.shape) * (state["g"] - U)
+        U = np.clip(U + V, 0.0, 1.0)
+        f = evaluate(U)
     for _ in range(nc2):                                     # landmark, eqs. 18-21
         order = np.argsort(f, kind="stable")
         keep = max(math.ceil(len(U) / 2), 2)                 # eq. 19
         U, f = U[order[:keep]], f[order[:keep]]
-        if n_evals + len(U) > budget:
+        if state["n"] + len(U) > budget:
             break
         F = 1.0 / (f + 1e-12)
         centre = (U * F[:, None]).sum(axis=0) / F.sum()      # eq. 20
         U = np.clip(U + rng.uniform(size=U.shape) * (centre - U), 0.0, 1.0)   # eq. 21
-        f = np.asarray(fun(scale(U)), float)
-        n_evals += len(U)
-        i = int(np.argmin(f))
-        if f[i] < fg:
-            g, fg = U[i].copy(), f[i]
-        history.append(fg)
-    return OptResult(scale(g), float(fg), n_evals, history)
+        f = evaluate(U)
+    return OptResult(scale(state["g"]), float(state["fg"]), state["n"], state["history"])
 
 
 def de(fun, lower, upper, budget=1500, popsize=30, seed=0, x0=None):

@@ -119,3 +119,36 @@ def test_pruned_network_still_builds():
     # S4 with k4 = 0 carries no network force: the model is the plain k1 | c car
     m = mujoco.MjModel.from_xml_string(mjcf.generate("S4", {"k4": 0.0}))
     assert m.nq == 2 and m.ntendon == 1
+
+
+def _fr_error(model, structure="S1"):
+    from isdref import linear
+    from isdref.crosscheck import FREQS_HZ
+    ref = linear.frequency_response(quartercar.build(structure), 1000.0, FREQS_HZ)
+    A, B, C, D = mjengine.linearize_model(model, 1000.0)
+    n = A.shape[0]
+    H = np.array([C @ np.linalg.solve(2j * np.pi * f * np.eye(n) - A, B)[:, 0] + D[:, 0]
+                  for f in FREQS_HZ]).T
+    return float(np.max(np.abs(H - ref) / np.abs(ref)))
+
+
+def test_armature_is_exact_where_an_equality_coupling_slips():
+    # Two ways to put S1's inerter between the masses: the armature b of `travel`
+    # (what s1.xml does) and a flywheel (I = b r^2) tied to `travel` by an
+    # <equality><joint> (theta = travel / r). MuJoCo's equality is a soft
+    # constraint: with default solref/solimp the flywheel slips against the rack and
+    # the response is off by several per cent, while the armature agrees with the
+    # reference to round-off.
+    exact = mujoco.MjModel.from_xml_path(str(mjcf.path("S1")))
+    assert _fr_error(exact) < 1e-8
+    r, b = 0.02, 16.0
+    inertia = b * r * r
+    xml = mjcf.generate("S1").replace(' armature="16.0"', "").replace('mass="45.0"', 'mass="44.5"')
+    flywheel = (f'<body name="flywheel_b" pos="0.45 0 0.25"><joint name="theta_b" type="hinge" '
+                f'axis="0 1 0"/><inertial pos="0 0 0" mass="0.5" diaginertia="{0.6 * inertia} '
+                f'{inertia} {0.6 * inertia}"/></body>\n    </body>\n  </worldbody>\n  <equality>'
+                f'<joint joint1="theta_b" joint2="travel" polycoef="0 {1 / r} 0 0 0"/></equality>')
+    xml = xml.replace("    </body>\n  </worldbody>", flywheel, 1)
+    soft = mujoco.MjModel.from_xml_string(xml)
+    assert soft.neq == 1 and soft.nq == 3
+    assert _fr_error(soft) > 0.02                      # measured 6.5 % on MuJoCo 4.0.1

@@ -46,6 +46,9 @@ def _breakpoints(car, c):
     return sorted(p for p in pts if p > 0)
 
 
+# S4's 0.17 Hz mode has damping ratio 5e-9: its resonance is narrower than quad can
+# resolve to 1e-8 and quad says so; the 1e-4 comparison with Lyapunov still decides.
+@pytest.mark.filterwarnings("ignore::scipy.integrate.IntegrationWarning")
 @pytest.mark.parametrize("name", NAMES)
 def test_lyapunov_equals_spectral_integral(name):
     # sigma^2 = (1/pi) int_0^inf |H(jw)|^2 S_r(w) dw, S_r = g^2 / (omega_c^2 + w^2).
@@ -61,7 +64,7 @@ def test_lyapunov_equals_spectral_integral(name):
 
     edges = [0.0] + _breakpoints(car, c) + [2e3]
     for i, key in enumerate(("J1", "J2", "J3")):
-        total = sum(quad(integrand, a, b, args=(i,), limit=200, epsabs=0, epsrel=1e-10)[0]
+        total = sum(quad(integrand, a, b, args=(i,), limit=200, epsabs=0, epsrel=1e-8)[0]
                     for a, b in zip(edges[:-1], edges[1:]))
         total += quad(integrand, 2e3, np.inf, args=(i,), limit=200)[0]
         assert np.sqrt(total / np.pi) == pytest.approx(lyap[key], rel=1e-4)

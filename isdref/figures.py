@@ -143,6 +143,7 @@ def spectra_data(seeds=2, duration=200.0, dt=1e-3, road=None, nperseg=8192):
 
 
 def plot_fig5(fig, d):
+    """Body-acceleration gains of S0 and S4: exact linear, and PDD's H1 estimate."""
     ax = fig.subplots()
     f = d["f"]
     band = (f > 0.2) & (f <= 20)
@@ -159,6 +160,7 @@ def plot_fig5(fig, d):
 
 
 def verdict_c4(d):
+    """Claim C4: is S4's (PDD) gain below S0's over 0.2-15 Hz?"""
     f = d["f"]
     band = (f >= 0.2) & (f <= 15)
     below = d["gain_sim"]["S4"][band] < d["gain_sim"]["S0"][band]
@@ -177,6 +179,7 @@ def verdict_c4(d):
 
 
 def plot_fig6(fig, d, window=(20.0, 30.0)):
+    """Time histories of the three outputs of S0 and S4 over `window` (s)."""
     axs = fig.subplots(3, 1, sharex=True)
     t = d["t"]
     sel = (t >= window[0]) & (t < window[1])
@@ -206,6 +209,7 @@ def band_ratios(d):
 
 
 def plot_fig7(fig, d):
+    """Welch PSDs of the three outputs of S0 and S4, the paper's bands shaded."""
     axs = fig.subplots(3, 1, sharex=True)
     f = d["f"]
     m = (f > 0) & (f <= 20)
@@ -222,6 +226,7 @@ def plot_fig7(fig, d):
 
 
 def verdict_c6(d):
+    """Claim C6: the band statements of Fig. 7 as S4/S0 band-power ratios."""
     r = band_ratios(d)
     checks = {label: (r[label] < 1) == (want == "better")
               for label, (_, _, _, want) in C6_BANDS.items()}
@@ -259,7 +264,8 @@ def controllers_data(seeds=8, duration=50.0, dt=1e-3, road=None):
     return rows
 
 
-def verdict_c7(rows, d_spectra=None):
+def verdict_c7(rows):
+    """Claim C7: PDD's jitter (RMS body jerk) against ADD, SH-ADD and passive S0."""
     by = {(r["structure"], r["law"]): r for r in rows}
     pdd, add, shadd = by[("S4", "pdd")], by[("S4", "add")], by[("S4", "sh-add")]
     s0 = by[("S0", "passive")]

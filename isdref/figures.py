@@ -278,7 +278,9 @@ def verdict_c7(rows):
                      | {"S0 passive": s0["jerk_rms"]},
                      "switches per s": {k: by[("S4", k)]["switches_per_s"] for k in LAWS}},
             "paper": "qualitative",
-            "explanation": (f"RMS body jerk: PDD {pdd['jerk_rms']:.0f}, ADD {add['jerk_rms']:.0f}, "
+            "explanation": ("criterion: PDD's RMS body jerk below ADD's and SH-ADD's (and within "
+                            "1.5x the passive S0's for 'reproduced'); "
+                            f"RMS body jerk: PDD {pdd['jerk_rms']:.0f}, ADD {add['jerk_rms']:.0f}, "
                             f"SH-ADD {shadd['jerk_rms']:.0f}, passive S0 {s0['jerk_rms']:.0f} m/s^3 "
                             f"(PDD/S0 = {vs_passive:.2f}); the ideal on-off dampers of ADD and "
                             "SH-ADD chatter at the solver's rate, PDD modulates continuously "

@@ -23,7 +23,7 @@ test-slow: $(BIN)/.installed    ## the long checks marked slow
 
 mutation: $(BIN)/.installed     ## mutation testing of the physics and study modules (hours; outside CI)
 	$(BIN)/python -m pip install -q -e '.[test,mutation]'
-	$(BIN)/mutmut run --max-children 2 || true
+	NUMBA_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 $(BIN)/mutmut run --max-children 2 || true
 	$(BIN)/python benchmarks/mutation_summary.py > validation/mutation-report.txt
 	cat validation/mutation-report.txt
 

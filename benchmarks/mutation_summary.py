@@ -1,58 +1,89 @@
 """Summary of a mutmut run (``make mutation``): the score per module and every survivor.
 
-Reads mutmut 3's result files (``mutants/**/*.py.meta``: exit code per mutant; 1 =
-killed by a test, 0 = survived, None = not run) and prints, per module, the killed,
-survived, timed-out and untested mutants, the score killed / (killed + survived), and
-the name of each survivor (``.venv/bin/mutmut show NAME`` prints its diff). A survivor
-that does not change behaviour (an equivalent mutant) is judged by reading its diff;
-the report file records the judgment in its last section when one was made.
+Reads mutmut 3's result files (``mutants/**/*.py.meta``, an exit code per mutant) and
+classifies each mutant with mutmut's own table (``mutmut.stats.status_by_exit_code``):
+
+- detected: killed by a test, timed out (a mutant that makes a test loop or crawl), or a
+  crashed test process;
+- undetected: survived, or no test calls the mutated function;
+- equivalent: a survivor whose diff changes no behaviour, listed with its reason in
+  ``validation/mutation-equivalent.txt`` (``NAME  reason`` per line); these leave the
+  denominator, which is then the mutants that change behaviour;
+- not run: not checked yet (an interrupted run).
+
+The score is detected / (detected + undetected), per module and overall. Each undetected
+mutant is listed by name (``.venv/bin/mutmut show NAME`` prints its diff).
 
     .venv/bin/python benchmarks/mutation_summary.py > validation/mutation-report.txt
 """
 import json
 import sys
+from collections import Counter
 from pathlib import Path
 
-KILLED, SURVIVED = 1, 0
-TIMEOUT = (24, 36, 152)          # mutmut's codes for timeouts and killed-by-signal
+from mutmut.stats import status_by_exit_code
+
+DETECTED = {"killed", "timeout", "segfault", "caught by type check"}
+UNDETECTED = {"survived", "no tests"}
+EQUIVALENT_FILE = Path("validation/mutation-equivalent.txt")
+
+
+def equivalents(path=EQUIVALENT_FILE):
+    """Mutant name -> reason, from the reviewed list of equivalent mutants."""
+    if not path.exists():
+        return {}
+    rows = (line.split(None, 1) for line in path.read_text().splitlines()
+            if line.strip() and not line.startswith("#"))
+    return {row[0]: row[1].strip() if len(row) > 1 else "" for row in rows}
+
+
+def classify(status, name, equivalent):
+    """One of detected, undetected, equivalent, not run."""
+    if status in DETECTED:
+        return "detected"
+    if status in UNDETECTED:
+        return "equivalent" if name in equivalent else "undetected"
+    return "not run" if status == "not checked" else "detected"
 
 
 def main(root=Path("mutants")):
     metas = sorted(root.rglob("*.py.meta"))
     if not metas:
         sys.exit("no mutmut results under mutants/: run `make mutation` first")
-    total = {"killed": 0, "survived": 0, "timeout": 0, "untested": 0}
-    lines, survivors = [], []
+    equivalent = equivalents()
+    total, lines, undetected = Counter(), [], []
     for meta in metas:
         codes = json.loads(meta.read_text()).get("exit_code_by_key", {})
-        counts = {"killed": 0, "survived": 0, "timeout": 0, "untested": 0}
+        counts = Counter()
         for name, code in codes.items():
-            if code is None:
-                counts["untested"] += 1
-            elif code == SURVIVED:
-                counts["survived"] += 1
-                survivors.append(name)
-            elif code in TIMEOUT:
-                counts["timeout"] += 1
-            else:
-                counts["killed"] += 1
-        for k in total:
-            total[k] += counts[k]
-        tested = counts["killed"] + counts["survived"]
-        score = f"{100 * counts['killed'] / tested:5.1f} %" if tested else "    -"
+            status = status_by_exit_code[code]
+            kind = classify(status, name, equivalent)
+            counts[kind] += 1
+            counts[status] += 1
+            if kind == "undetected":
+                undetected.append(f"{name}  ({status})")
+        total.update(counts)
         module = str(meta.relative_to(root))[:-len(".meta")]
-        lines.append(f"{module:28s} {score}  killed {counts['killed']:4d}  survived "
-                     f"{counts['survived']:4d}  timeout {counts['timeout']:3d}  untested "
-                     f"{counts['untested']:4d}")
-    tested = total["killed"] + total["survived"]
-    print("mutmut results (score = killed / (killed + survived); timeouts count as killed "
-          "neither way)")
+        lines.append(_row(module, counts))
+    print("mutmut results: score = detected / (detected + undetected); detected = killed, "
+          "timeout or crashed; equivalent mutants (reviewed, validation/"
+          "mutation-equivalent.txt) leave the denominator")
     print("\n".join(lines))
-    print(f"{'all':28s} {100 * total['killed'] / max(tested, 1):5.1f} %  killed "
-          f"{total['killed']:4d}  survived {total['survived']:4d}  timeout {total['timeout']:3d}"
-          f"  untested {total['untested']:4d}")
-    print("\nsurvivors (`.venv/bin/mutmut show NAME`):")
-    print("\n".join(f"  {s}" for s in survivors) or "  none")
+    print(_row("all", total))
+    print("\nundetected mutants (`.venv/bin/mutmut show NAME`):")
+    print("\n".join(f"  {s}" for s in undetected) or "  none")
+    if equivalent:
+        print("\nequivalent mutants (reviewed):")
+        print("\n".join(f"  {k}  {v}" for k, v in sorted(equivalent.items())))
+
+
+def _row(module, counts):
+    scored = counts["detected"] + counts["undetected"]
+    score = f"{100 * counts['detected'] / scored:5.1f} %" if scored else "    -  "
+    return (f"{module:26s} {score}  detected {counts['detected']:4d} (killed "
+            f"{counts['killed']:4d}, timeout {counts['timeout']:3d})  undetected "
+            f"{counts['undetected']:3d} (no tests {counts['no tests']:3d})  equivalent "
+            f"{counts['equivalent']:3d}  not run {counts['not run']:4d}")
 
 
 if __name__ == "__main__":

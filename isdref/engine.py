@@ -38,7 +38,7 @@ from .road import Road, RoadStream
 # arithmetic follows the source order, so kernels specialized per law agree bit for bit
 _FAST = {"nsz", "arcp"}
 THREADS = max(1, min(int(os.environ.get("NUMBA_NUM_THREADS", os.cpu_count() or 1)), 8))
-_POOL = ThreadPoolExecutor(THREADS)
+_POOLS = {}            # process id -> its thread pool (a forked child makes its own)
 BLOW_UP = 1e3          # |state| above this (m, m/s) counts as a blown-up run
 GROWTH_FLAG = 1.5      # second-half / first-half RMS above this is flagged as not stationary
 
@@ -383,7 +383,7 @@ def simulate(structure, param_sets=None, law="pdd", seeds=(0,), duration=100.0, 
                 ctrls[0].update == "step", z, dt, k0, warm, X, c_last, acc_prev, regime, sums,
                 counts, fail, rec, record_every)
         cuts = np.linspace(0, R, THREADS + 1).astype(int)
-        list(_POOL.map(lambda i: run_chunk(*args, cuts[i], cuts[i + 1]), range(THREADS)))
+        list(_pool().map(lambda i: run_chunk(*args, cuts[i], cuts[i + 1]), range(THREADS)))
         k0 += m
         if k0 == half:
             first_half = sums[:, 0].copy()
@@ -442,6 +442,18 @@ def check_result(res, road):
                              "model is numerically degenerate")
 
 
+def _pool():
+    """This process's thread pool.
+
+    A pool inherited through fork has no threads behind it (a child that used it would
+    wait forever), so each process id gets its own, made on first use.
+    """
+    pid = os.getpid()
+    if pid not in _POOLS:
+        _POOLS[pid] = ThreadPoolExecutor(THREADS)
+    return _POOLS[pid]
+
+
 def _road_chunk(streams, m):
     """The next m road samples of every stream, preceded by the current one.
 
@@ -458,7 +470,7 @@ def _road_chunk(streams, m):
     if len(streams) < 64:
         fill(range(len(streams)))
     else:
-        list(_POOL.map(fill, halves))
+        list(_pool().map(fill, halves))
     return z
 
 

@@ -137,3 +137,25 @@ def test_controller_statistics():
     assert np.all(res.switches_per_s > 0) and np.all(res.jerk_rms > 0)
     passive = engine.simulate("S4", {"cmin": 1000.0, "cmax": 1000.0}, "passive", [0], 20.0)
     assert passive.switches_per_s[0, 0] == 0.0
+
+
+def _simulate_into(queue):
+    queue.put(engine.simulate("S4", None, "pdd", [3, 4], 2.0).J)
+
+
+def test_a_forked_process_simulates_like_its_parent():
+    # The engine's thread pool is per process: a pool inherited through fork has no
+    # threads, and a child that used it waited forever (found by the mutation run,
+    # whose mutants are forked). The child must finish and give the parent's bits.
+    import multiprocessing
+    parent = engine.simulate("S4", None, "pdd", [3, 4], 2.0).J
+    ctx = multiprocessing.get_context("fork")
+    queue = ctx.Queue()
+    child = ctx.Process(target=_simulate_into, args=(queue,))
+    child.start()
+    try:
+        J = queue.get(timeout=60)      # a 2 s run takes well under a second once compiled
+    finally:
+        child.join(5)
+        child.kill()
+    np.testing.assert_array_equal(J, parent)

@@ -21,9 +21,10 @@ test: $(BIN)/.installed         ## the default test run (< 10 min)
 test-slow: $(BIN)/.installed    ## the long checks marked slow
 	$(BIN)/python -m pytest -q -m slow
 
+# MUTANTS: optional mutant-name globs, e.g. MUTANTS='isdref.linear.* isdref.road.*'
 mutation: $(BIN)/.installed     ## mutation testing of the physics and study modules (hours; outside CI)
 	$(BIN)/python -m pip install -q -e '.[test,mutation]'
-	NUMBA_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 $(BIN)/mutmut run --max-children 2 || true
+	NUMBA_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 $(BIN)/mutmut run --max-children 2 $(MUTANTS) || true
 	$(BIN)/python benchmarks/mutation_summary.py > validation/mutation-report.txt
 	cat validation/mutation-report.txt
 

@@ -146,14 +146,23 @@ def minimal_part(A, B, C):
     return Am, Bm, Cm, np.array(lam_all)
 
 
-def _stationary_system(car, c, road, context=""):
-    """(A, B, C, hidden modes) of the noise-driven system that must be stable."""
+def _context(car, c, road):
+    """The case named in error messages."""
+    return f"{car.name} with c = {c:g} N s/m on a {road.describe()}"
+
+
+def _stationary_system(car, c, road):
+    """(A, B, C, hidden modes) of the noise-driven system, refused unless it is stable."""
     sys = noise_to_outputs(car, c, road)
     A, B, C = sys.A, sys.B, sys.C
-    guards.check_spread(np.linalg.eigvals(A), context)
+    guards.check_spread(np.linalg.eigvals(A), _context(car, c, road))
     if _is_stable(A):
         return A, B, C, np.zeros(0)
-    return minimal_part(A, B, C)
+    A, B, C, hidden = minimal_part(A, B, C)
+    if not _is_stable(A):
+        raise NumericalError(f"{_context(car, c, road)} has no stationary state: "
+                             + _unstable_modes(np.linalg.eigvals(A), A))
+    return A, B, C, hidden
 
 
 def stationary_rms(car, c, road):
@@ -187,11 +196,8 @@ def stationary_rms(car, c, road):
     >>> round(J["J1"], 4)
     1.8692
     """
-    context = f"{car.name} with c = {c:g} N s/m on a {road.describe()}"
-    A, B, C, _ = _stationary_system(car, c, road, context)
-    lam = np.linalg.eigvals(A)
-    if not _is_stable(A):
-        raise NumericalError(f"{context} has no stationary state: " + _unstable_modes(lam, A))
+    context = _context(car, c, road)
+    A, B, C, _ = _stationary_system(car, c, road)
     Q = B @ B.T
     P = control.lyap(A, Q)
     residual = np.linalg.norm(A @ P + P @ A.T + Q) / (
@@ -207,7 +213,7 @@ def stationary_rms(car, c, road):
 def _unstable_modes(lam, A):
     """The modes that prevent a stationary state, for a message."""
     tol = 1e-14 * np.linalg.norm(A, 1)
-    bad = sorted({(round(abs(l.imag) / (2 * np.pi), 4), round(float(l.real), 6))
+    bad = sorted({(round(abs(l.imag) / (2 * np.pi), 4), round(float(l.real), 6) + 0.0)
                   for l in lam if l.real >= -tol})
     return ", ".join(f"a mode at {f:g} Hz with real part {r:g} 1/s "
                      f"({'undamped' if abs(r) <= tol else 'growing'})" for f, r in bad)

@@ -6,6 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from isdref import controllers as K
+from isdref import quartercar
 from isdref.errors import IsdrefError
 
 finite = st.floats(-1e4, 1e4, allow_nan=False)
@@ -72,3 +73,64 @@ def test_every_law_stays_in_range(rng):
         for m in rng.standard_normal((500, 7)) * (0.02, 0.3, 0.3, 0.3, 500, 0.2, 3):
             m[5] = 1.0 + abs(m[5])
             assert 200.0 <= ctrl(*m) <= 3000.0
+
+
+def test_pdd_controller_passes_the_deflection():
+    # At v = 0 the PDD law's transition case depends on x alone: (cmax + cmin) / 2 for a
+    # deflected suspension, cmin at x = 0 (eq. 12, DIGEST section 3).
+    ctrl = K.Controller("pdd", cmin=500.0, cmax=5000.0)
+    assert ctrl(0.01, 0.0, 0.3, 0.1, 100.0, 1.0, 2.0) == 2750.0
+    assert ctrl(0.0, 0.0, 0.3, 0.1, 100.0, 1.0, 2.0) == 500.0
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(law="lqr"),
+     "unknown controller 'lqr'; choose one of passive, pdd, skyhook, groundhook, add, sh-add"),
+    (dict(s1_loop="guess"), "s1_loop must be one of ('exact', 'lagged'), got 'guess'"),
+    (dict(update="never"), "update must be one of ('stage', 'step'), got 'never'"),
+    (dict(cmin=-1.0), "controller cmin must be a finite number >= 0, got -1.0"),
+    (dict(cmax=math.inf), "controller cmax must be a finite number >= 0, got inf"),
+    (dict(c_fixed=-0.5), "controller c_fixed must be a finite number >= 0, got -0.5"),
+    (dict(v_tol=math.nan), "controller v_tol must be a finite number >= 0, got nan"),
+    (dict(alpha="9.4"), "controller alpha must be a finite number >= 0, got '9.4'"),
+    (dict(cmin=5.0, cmax=1.5), "cmin (5) must not exceed cmax (1.5)"),
+])
+def test_bad_controller_messages(kwargs, message):
+    with pytest.raises(IsdrefError) as err:
+        K.Controller(**({"cmin": 0.0, "cmax": 10.0} | kwargs))
+    assert str(err.value) == message
+
+
+def test_controller_accepts_the_boundaries():
+    # every coefficient may be 0 and the range may be a single value
+    zero = K.Controller("pdd", cmin=0, cmax=0, c_fixed=0, v_tol=0, alpha=0)
+    assert zero.as_array().tolist() == [0.0, 0.0, 0.0, 0.0, 0.0]
+    assert K.Controller("skyhook", cmin=3.0, cmax=3.0).cmax == 3.0
+
+
+def test_controller_arrays_and_index():
+    ctrl = K.Controller("sh-add", cmin=1.0, cmax=2.0, c_fixed=3.0, v_tol=4.0, alpha=5.0)
+    assert ctrl.as_array().tolist() == [1.0, 2.0, 3.0, 4.0, 5.0]
+    assert [K.Controller(law).index for law in K.LAWS] == list(range(6))
+    assert (K.PASSIVE, K.PDD, K.SH_ADD) == (0, 1, 5)
+
+
+def test_for_car_takes_the_controlled_damper():
+    # S4's controlled damper is c (Table 2 row: c = 1000, cmin = 788, cmax = 9961 N s/m);
+    # the other options pass through
+    car = quartercar.build("S4", {"c": 1234.0})
+    ctrl = K.for_car("skyhook", car, v_tol=1e-3, update="step")
+    assert ctrl == K.Controller("skyhook", 788.0, 9961.0, 1234.0, v_tol=1e-3, update="step")
+
+
+def test_for_car_without_a_controlled_damper():
+    # the series layout k | (c + b) has no direct damper branch: passive only, with a
+    # zero range (no damper to command), and a clear refusal for any other law
+    car = quartercar.build("series")
+    assert K.for_car("passive", car, s1_loop="lagged") == K.Controller(
+        "passive", 0.0, 0.0, 0.0, s1_loop="lagged")
+    with pytest.raises(IsdrefError) as err:
+        K.for_car("skyhook", car)
+    assert str(err.value) == (
+        "the skyhook law needs a controlled damper, a direct damper branch between the "
+        "masses; 'k | (c + b)' has none (use --controller passive, or add one: 'c | ...')")

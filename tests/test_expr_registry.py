@@ -1,4 +1,5 @@
 """The network language and the layout registry."""
+import math
 import re
 import subprocess
 import sys
@@ -145,3 +146,90 @@ def test_cli_network_command_end_to_end():
                           "k | (c + b)", "--road", "white-velocity", "--gq", "5e-5",
                           "--speed", "25"], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0 and "k | (c + b)" in out.stdout and "J1" in out.stdout
+
+
+@pytest.mark.parametrize("text, message", [
+    ("k | c + b", "at character 7: '|' and '+' mixed without parentheses (write 'a | (b + c)' "
+                  "or '(a | b) + c'): 'k | c >>+ b'"),
+    ("k + c | b", "at character 7: '+' and '|' mixed without parentheses (write 'a + (b | c)' "
+                  "or '(a + b) | c'): 'k + c >>| b'"),
+    ("k | (c + b", "at character 11: expected ')' before the end: 'k | (c + b>>'"),
+    ("k | (c + b k", "at character 12: expected ')', got 'k': 'k | (c + b >>k'"),
+    ("k | (c + + b)", "at character 10: expected an element name or '(', got '+': "
+                      "'k | (c + >>+ b)'"),
+    ("k |", "at character 4: expected an element name or '(' before the end: 'k |>>'"),
+    ("k | ms", "at character 5: 'ms' is reserved for the vehicle or the damping law: "
+               "'k | >>ms'"),
+    ("x | k", "at character 1: element name 'x' must start with k (spring), c (damper) or "
+              "b (inerter): '>>x | k'"),
+    ("k | k", "at character 5: element 'k' appears twice (give each element its own name): "
+              "'k | >>k'"),
+    ("(k | c) + b)", "at character 12: unexpected ')' (no '(' to close): '(k | c) + b>>)'"),
+    ("k | c # b", "at character 7: unexpected '#': 'k | c >># b'"),
+    ("k c", "at character 3: unexpected 'c': 'k >>c'"),
+    ("  k | c +  ", "at character 9: '|' and '+' mixed without parentheses (write 'a | (b + c)' "
+                    "or '(a | b) + c'): 'k | c >>+'"),
+])
+def test_parse_error_messages_in_full(text, message):
+    # the whole message a user reads: position (1-based, in the text as given), what is
+    # wrong, and the text marked '>>' at that character
+    with pytest.raises(IsdrefError) as err:
+        expr.parse(text)
+    assert str(err.value) == "bad network expression " + message
+
+
+@pytest.mark.parametrize("text", ["", "   ", None, 5])
+def test_empty_or_non_text_expression(text):
+    with pytest.raises(IsdrefError) as err:
+        expr.parse(text)
+    assert str(err.value) == "empty network expression"
+
+
+def test_parse_builds_the_tree():
+    # one element, one group of each kind, nesting by parentheses, names typed by first letter
+    one = expr.parse("k2")
+    assert isinstance(one, Element) and (one.kind, one.name) == ("spring", "k2")
+    assert [e.kind for e in (expr.parse(n) for n in ("k", "c_1", "b9"))] == \
+        ["spring", "damper", "inerter"]
+    net = expr.parse(" k1 + ( c | b ) + k2 ")
+    assert isinstance(net, Series) and len(net.parts) == 3
+    assert [type(p) for p in net.parts] == [Element, Parallel, Element]
+    assert expr.names(net) == ["k1", "c", "b", "k2"] and expr.parse("((k))").name == "k"
+    assert isinstance(expr.parse("k | c"), Parallel) and isinstance(expr.parse("k + c"), Series)
+    assert all(math.isnan(e.value) for e in (one, expr.parse("b")))      # a template
+
+
+def test_bind_values_and_missing_value_message():
+    net = expr.bind(expr.parse("k | (c + b)"), {"k": "6e4", "c": 3000, "b": 3e2, "x": 1})
+    assert net == Parallel((Element("spring", 60000.0, "k"),
+                            Series((Element("damper", 3000.0, "c"),
+                                    Element("inerter", 300.0, "b")))))
+    assert type(net.parts[0].value) is float
+    with pytest.raises(IsdrefError) as err:
+        expr.bind(expr.parse("k | b2"), {"k": 1.0})
+    assert str(err.value) == "no value for element 'b2' (kg); give it with --set b2=VALUE"
+
+
+def test_without_and_direct_branches():
+    k, c, b = (Element("spring", 1.0, "k"), Element("damper", 2.0, "c"),
+               Element("inerter", 3.0, "b"))
+    assert expr.direct_branches(Parallel((k, c, b))) == [k, c, b]
+    assert expr.direct_branches(Series((c, b))) == [Series((c, b))]
+    assert expr.without(Parallel((k, c, b)), "c") == Parallel((k, b))
+    assert expr.without(Parallel((k, c)), "c") == k
+    assert expr.without(c, "c") is None and expr.without(k, "c") == k
+    # only a direct branch is taken out: a damper inside a series group stays
+    inner = Parallel((k, Series((c, b))))
+    assert expr.without(inner, "c") == inner
+    assert expr.without(Parallel((k, c, Series((Element("damper", 4.0, "c2"), b)))), "c") == \
+        Parallel((k, Series((Element("damper", 4.0, "c2"), b))))
+
+
+def test_canonical_flattens_and_sorts():
+    # elements before groups, elements by kind (damper, inerter, spring) then name; nested
+    # groups of the same kind merge
+    got = expr.canonical(expr.parse("(c2 + b) | k | (k2 | c)"))
+    assert expr.format(got) == "c | k | k2 | (c2 + b)"
+    assert expr.canonical(expr.parse("k1 + (k2 + (b | c))")) == expr.canonical(
+        expr.parse("(c | b) + k2 + k1"))
+    assert expr.canonical(expr.parse("b")) == expr.parse("b")

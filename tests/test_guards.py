@@ -3,7 +3,10 @@
 Each case here printed a wrong number with exit code 0, emitted NaN tokens, or
 ended in a traceback before the guards existed.
 """
+import cmath
 import json
+import math
+import warnings
 
 import numpy as np
 import pytest
@@ -195,3 +198,151 @@ def test_a_slow_undamped_mode_is_no_rk4_instability():
     # beyond the stability bound (|y| > 2.83) the same mode is still refused
     with pytest.raises(NumericalError, match="stability bound"):
         guards.check_rk4_step(3.4 / 0.16487, [("c = 0 N s/m", lam)])
+
+
+# --- each guard at its threshold, with its exact message ------------------------------
+
+def _R(z):
+    """RK4's amplification written out: the Taylor polynomial of exp to degree 4."""
+    return sum(z ** k / math.factorial(k) for k in range(5))
+
+
+def _eps(z):
+    """Relative eigenvalue error of one step, from _R (the definition in guards' docstring)."""
+    return abs(cmath.log(_R(z)) - z) / abs(z)
+
+
+def _real_axis_bound(level):
+    """Largest x with eps(-x) <= level on the negative real axis (eps grows with x there)."""
+    from scipy.optimize import brentq
+    return brentq(lambda x: _eps(-x) - level, 1e-3, 2.7, xtol=1e-15, rtol=1e-15)
+
+
+def test_rk4_factor_and_error_against_the_taylor_polynomial():
+    # 1e-15 relative: the Horner and the power-sum forms differ by a few roundings
+    for z in (0.3, -1.7 + 0.4j, 2j, -2.785):
+        assert guards.rk4_factor(z) == pytest.approx(_R(z), rel=1e-15, abs=1e-15)
+        assert guards.rk4_error(z) == pytest.approx(_eps(z), rel=1e-12)   # log of ~1: 1e-12
+    z = np.array([-0.5, 1j, -3.0])
+    np.testing.assert_allclose(guards.rk4_error(z), [_eps(v) for v in z], rtol=1e-12)
+    with warnings.catch_warnings():                   # z = 0 is 0 / 0: nan, without a warning
+        warnings.simplefilter("error")
+        assert np.isnan(guards.rk4_error(0.0))
+
+
+@pytest.mark.parametrize("scale", [1e-4, 1.0, 1e4, 1e7])
+def test_step_bounds_on_the_real_axis_scale_with_the_mode(scale):
+    # the bounds are |z| bounds divided by |lambda|: stable to -2.785293563405 (RK4's real
+    # stability interval), accurate and warn from a root solve of eps(-x) = 1e-2, 1e-4.
+    # 1e-12 relative: bisection and brentq both resolve the boundary to a few ulp; the
+    # predicates round at ~1e-16 and eps has slope ~4 eps / x there
+    b = guards.step_bounds(-scale)
+    assert set(b) == {"stable", "accurate", "warn"}
+    assert b["stable"] == pytest.approx(2.785293563405 / scale, rel=1e-12)
+    assert b["accurate"] == pytest.approx(_real_axis_bound(1e-2) / scale, rel=1e-12)
+    assert b["warn"] == pytest.approx(_real_axis_bound(1e-4) / scale, rel=1e-12)
+    assert guards.ACCURACY_REFUSE == 1e-2 and guards.ACCURACY_WARN == 1e-4
+
+
+def _what(lam, label):
+    hz, zeta = abs(lam) / (2 * math.pi), -lam.real / abs(lam)
+    return f"the fastest mode ({hz:.4g} Hz, damping ratio {zeta:.3g}, at {label})"
+
+
+def _bounds(scale):
+    return (f"stable for dt < {2.785293563405 / scale:.3g} s, accurate to 1 % for dt <= "
+            f"{_real_axis_bound(1e-2) / scale:.3g} s, to 0.01 % for dt <= "
+            f"{_real_axis_bound(1e-4) / scale:.3g} s")
+
+
+def test_check_rk4_step_messages():
+    # a real mode at -1000 /s (159.2 Hz, damping ratio 1) next to slower ones, under
+    # its label and another, as arrays and as a scalar (the worst mode neither first nor
+    # last)
+    modes = [("c = 1000 N s/m", np.array([-1.0, -1000.0])), ("c = 0 N s/m", -10.0)]
+    what, bounds = _what(-1000.0 + 0j, "c = 1000 N s/m"), _bounds(1000.0)
+    assert guards.check_rk4_step(1e-4, modes) == []                   # eps(-0.1) = 8e-7
+    # z = -0.5: eps = 7.9e-4, within 1 %, beyond 0.01 %
+    assert guards.check_rk4_step(5e-4, modes) == [
+        f"dt = 0.0005 s misplaces {what} by {100 * _eps(-0.5):.2g} % per step ({bounds})"]
+    # z = -2: |R| = 1/3, eps = 45 %
+    with pytest.raises(NumericalError) as info:
+        guards.check_rk4_step(2e-3, modes)
+    assert str(info.value) == (f"dt = 0.002 s is beyond RK4's accuracy bound for {what}: one step "
+                               f"misplaces its eigenvalue by {100 * _eps(-2.0):.2g} %; {bounds}")
+    # z = -3: |R| = 1.375 (unstable, though below 2)
+    with pytest.raises(NumericalError) as info:
+        guards.check_rk4_step(3e-3, modes)
+    assert str(info.value) == f"dt = 0.003 s is beyond RK4's stability bound for {what}: {bounds}"
+    assert guards.check_rk4_step(1e-3, []) == []
+
+
+def test_check_rk4_step_judges_the_unstable_mode_before_the_larger_error():
+    # z = -2.79 is (just) unstable with eps = 1.003; z = +-2.5 j is stable with eps = 2.19:
+    # the message is about the unstable one
+    assert abs(_R(-2.79)) > 1 > abs(_R(2.5j)) and _eps(2.5j) > _eps(-2.79)
+    modes = [("oscillating", np.array([2500j, -2500j])), ("real", np.array([-2790.0]))]
+    with pytest.raises(NumericalError, match=r"stability bound for the fastest mode \(444 Hz, "
+                                             r"damping ratio 1, at real\)"):
+        guards.check_rk4_step(1e-3, modes)
+
+
+def test_check_rk4_step_leaves_rigid_and_growing_modes_alone():
+    # |lambda| < 1e-12 (rigid) and Re lambda > 0 (growing) are judged elsewhere, however
+    # large the step; they do not hide the mode that is judged
+    assert guards.check_rk4_step(10.0, [("rigid", [0.0, 1e-13j, -9e-13]),
+                                        ("growing", [0.5, 2000.0])]) == []
+    out = guards.check_rk4_step(5e-4, [("rigid", [0.0]), ("growing", [2000.0 + 0j]),
+                                       ("c = 1000 N s/m", [-1000.0]), ("c = 0 N s/m", [-1.0])])
+    assert len(out) == 1 and "at c = 1000 N s/m)" in out[0]
+    # at the limits: |lambda| = 1e-12 exactly, and Re lambda = 0 exactly, are judged
+    with pytest.raises(NumericalError, match="stability bound"):
+        guards.check_rk4_step(3e12, [("slow", [-1e-12])])
+    with pytest.raises(NumericalError, match="stability bound"):
+        guards.check_rk4_step(3e-3, [("undamped", [1000j, -1000j])])  # |z| = 3 > 2 sqrt 2
+
+
+def test_check_mass_matrix_threshold_and_message():
+    guards.check_mass_matrix(np.zeros((0, 0)))                    # no dynamic coordinates
+    guards.check_mass_matrix(np.diag([1.0, 1e-12]))               # condition number 1e12
+    with pytest.raises(NumericalError) as info:
+        guards.check_mass_matrix(np.diag([1e12 + 0.5, 1.0]), ["zs", "junction 2"])
+    assert str(info.value) == (
+        "the mass matrix is ill-conditioned (condition number 1e+12 > 1e+12; diagonal zs 1e+12 "
+        "kg, junction 2 1 kg): masses and inertances this far apart leave no significant digits")
+    with pytest.raises(NumericalError) as info:                   # singular, no names
+        guards.check_mass_matrix(np.diag([2.0, 0.0]))
+    assert str(info.value).startswith("the mass matrix is ill-conditioned (condition number "
+                                      "inf > 1e+12; diagonal 0 2 kg, 1 0 kg):")
+
+
+def test_check_spread_threshold_and_message():
+    guards.check_spread(np.array([-1.0, -1e9]), "S3")             # ratio 1e9: at the limit
+    guards.check_spread(np.array([0.0, -3 + 4j, -5e9]), "S3")     # zeros left out; |-3+4j| = 5
+    guards.check_spread(np.zeros(3))
+    with pytest.raises(NumericalError) as info:
+        guards.check_spread(np.array([-1.0, -(1e9 + 0.5)]), "S3 at c = 0")
+    assert str(info.value) == ("S3 at c = 0: the modes span 1 to 1e+09 rad/s (ratio 1e+09 > "
+                               "1e+09); no double-precision solve resolves both ends")
+    with pytest.raises(NumericalError) as info:
+        guards.check_spread(np.array([-2.0, -3e10]))
+    assert str(info.value) == (": the modes span 2 to 3e+10 rad/s (ratio 1.5e+10 > 1e+09); no "
+                               "double-precision solve resolves both ends")
+    for bad in (np.nan, np.inf):
+        with pytest.raises(NumericalError) as info:
+            guards.check_spread(np.array([-1.0, bad]), "S1")
+        assert str(info.value) == "S1: the model's eigenvalues are not finite"
+
+
+def test_check_finite_message():
+    guards.check_finite({"J1": 1.0, "J2": [1.0, 2.0]}, "x")
+    guards.check_finite(np.ones((2, 2)), "x")
+    with pytest.raises(NumericalError) as info:
+        guards.check_finite({"J1": 1.0, "J2": np.nan, "J3": [1.0, np.inf]}, "the RMS")
+    assert str(info.value) == "the RMS is not finite (J2, J3)"
+    with pytest.raises(NumericalError) as info:
+        guards.check_finite(np.array([[1.0, np.nan], [-np.inf, 1.0]]), "the state")
+    assert str(info.value) == "the state is not finite (1, 2)"
+    with pytest.raises(NumericalError) as info:                   # the first six only
+        guards.check_finite(np.full(8, np.nan), "y")
+    assert str(info.value) == "y is not finite (0, 1, 2, 3, 4, 5)"

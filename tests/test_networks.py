@@ -192,3 +192,147 @@ def test_identical_parallel_branches_hide_a_mode():
 
 def test_describe():
     assert N.describe(intermediate("S4", {})) == "k4 + (k2 | (k3 + b))"
+
+
+# --- the element constructors and the tree helpers ----------------------------------
+
+def test_element_constructors_default_names_and_float_values():
+    # each constructor builds the element of its kind, named after the expression
+    # language's first letters (k spring, b inerter, c damper), its value a float
+    assert N.spring(3) == N.Element("spring", 3.0, "k") and type(N.spring(3).value) is float
+    assert N.inerter(2) == N.Element("inerter", 2.0, "b") and type(N.inerter(2).value) is float
+    assert N.damper("5") == N.Element("damper", 5.0, "c") and type(N.damper(5).value) is float
+    assert N.spring(1.0, "k7").name == "k7" and N.inerter(1.0, "b2").name == "b2"
+    assert N.damper(1.0, "c3").name == "c3"
+    assert [N.spring(1).unit, N.inerter(1).unit, N.damper(1).unit] == ["N/m", "kg", "N s/m"]
+    with pytest.raises(ValueError):
+        N.spring("stiff")
+
+
+def test_series_parallel_prune_and_elements():
+    k, c, b = N.spring(2.0), N.damper(3.0), N.inerter(4.0)
+    assert N.series(k, c) == N.Series((k, c)) and N.parallel(k, b) == N.Parallel((k, b))
+    # a value of exactly 1 is a force-carrying element like any other non-zero value
+    assert N.prune(N.spring(1.0)) == N.spring(1.0) and N.prune(None) is None
+    # one-part groups unwrap; groups of two or more stay groups; zero parallel parts drop
+    assert N.prune(N.series(k)) == k and N.prune(N.parallel(c)) == c
+    assert N.prune(N.series(k, c)) == N.Series((k, c))
+    assert N.prune(N.parallel(k, c, b)) == N.Parallel((k, c, b))
+    assert N.prune(N.parallel(N.spring(0.0), N.series(c, b))) == N.Series((c, b))
+    assert N.prune(N.parallel(N.spring(0.0), k, b)) == N.Parallel((k, b))
+    assert N.prune(N.series(N.parallel(N.damper(0.0), c), k)) == N.Series((c, k))
+    assert N.prune(N.parallel(N.spring(0.0), N.damper(0.0))) is None
+    # depth-first element listing
+    assert N.elements(None) == []
+    assert N.elements(N.parallel(k, N.series(c, N.parallel(b, N.spring(5.0, "k5"))))) == \
+        [k, c, b, N.spring(5.0, "k5")]
+
+
+def test_single_element_impedances_are_exact_polynomials():
+    # eq. 13's building blocks, highest power first: k / s, b s, c; open is 0 / 1
+    for net, num, den in ((N.spring(3.0), [3.0], [1.0, 0.0]), (N.inerter(2.0), [2.0, 0.0], [1.0]),
+                          (N.damper(5.0), [5.0], [1.0]), (None, [0.0], [1.0]),
+                          (N.spring(0.0), [0.0], [1.0])):
+        n, d = N.impedance(net)
+        assert n.tolist() == num and d.tolist() == den, net
+
+
+def test_impedance_cancels_factors_of_s_exactly():
+    # k1 | k2 = (k1 + k2) / s and b1 + b2 = b1 b2 s / (b1 + b2): the common s of the
+    # composed polynomials is cancelled, so the pole and zero at the origin do not appear
+    # (exact: sums and products of small integers)
+    n, d = N.impedance(N.parallel(N.spring(3.0), N.spring(5.0)))
+    assert n.tolist() == [8.0] and d.tolist() == [1.0, 0.0]
+    n, d = N.impedance(N.series(N.inerter(2.0), N.inerter(6.0)))
+    assert n.tolist() == [12.0, 0.0] and d.tolist() == [8.0]
+    # k | b = (b s^2 + k) / s: nothing to cancel
+    n, d = N.impedance(N.parallel(N.spring(3.0), N.inerter(2.0)))
+    assert n.tolist() == [2.0, 0.0, 3.0] and d.tolist() == [1.0, 0.0]
+    # k + b = k b s / (b s^2 + k) (the S2 branch)
+    n, d = N.impedance(N.series(N.spring(3.0), N.inerter(2.0)))
+    assert n.tolist() == [6.0, 0.0] and d.tolist() == [2.0, 0.0, 3.0]
+
+
+def test_impedance_of_cancelling_branches_is_the_zero_polynomial():
+    # a negative element (a mathematical device, not a part) cancelling its twin in
+    # parallel: k/s - k/s = 0 exactly, returned as the zero polynomial [0.] over s^2
+    # (nothing more may be cancelled from a zero numerator)
+    n, d = N.impedance(N.parallel(N.spring(3.0), N.spring(-3.0)))
+    assert n.tolist() == [0.0] and d.tolist() == [1.0, 0.0, 0.0]
+    # in series the sum below vanishes instead: b s (-b s) / 0, an exactly zero denominator
+    # kept as [0.] (no factor s is cancelled from a zero polynomial)
+    n, d = N.impedance(N.series(N.inerter(3.0), N.inerter(-3.0)))
+    assert n.tolist() == [-9.0, 0.0, 0.0] and d.tolist() == [0.0]
+
+
+def _direct_impedance(net, s):
+    """T(s) by complex arithmetic on the tree: an independent evaluation of eq. 13's rules."""
+    if isinstance(net, N.Element):
+        return {"spring": net.value / s, "inerter": net.value * s, "damper": net.value + 0 * s}[
+            net.kind]
+    parts = [_direct_impedance(p, s) for p in net.parts]
+    if isinstance(net, N.Parallel):
+        return sum(parts)
+    return 1.0 / sum(1.0 / t for t in parts)
+
+
+@settings(max_examples=150, deadline=None)
+@given(tree=_networks(7), seed=st.integers(0, 2**31))
+def test_composed_impedance_equals_direct_evaluation_and_is_reduced(tree, seed):
+    # any series-parallel network: the rational T(s) equals the tree evaluated by complex
+    # arithmetic, and the fraction has no common factor s left (num(0) and den(0) are not
+    # both zero) and no leading zeros. Values 0.5 .. 5 and |s| ~ 1 keep every coefficient
+    # O(1..1e4); 1e-10 relative allows for the ~dozens of rounding steps of the products.
+    rng = np.random.default_rng(seed)
+    template = expr.parse(_text(tree, {}))
+    net = expr.bind(template, {n: rng.uniform(0.5, 5.0) for n in expr.names(template)})
+    s = np.array([0.3j, 1.0j, 2.7j, 0.5 + 1.5j, -0.2 + 0.7j])
+    num, den = N.impedance(net)
+    ref = _direct_impedance(net, s)
+    np.testing.assert_allclose(np.polyval(num, s) / np.polyval(den, s), ref, rtol=1e-10)
+    assert not (num[-1] == 0.0 and den[-1] == 0.0)
+    assert num[0] != 0.0 and den[0] != 0.0
+
+
+def test_transfer_function_is_the_impedance():
+    # python-control's T(s) against the hand-derived impedances: k | c | b is k/s + c + b s
+    # (improper: evaluated exactly), k + c is (s/k + 1/c)^-1, an open network is 0.
+    # 1e-13 relative: a few roundings of a rational function of degree 2
+    k, c, b = 3.0, 5.0, 2.0
+    s = np.array([0.5j, 2.0j, 1.0 + 3.0j])
+    G = N.transfer_function(N.parallel(N.spring(k), N.damper(c), N.inerter(b)))
+    np.testing.assert_allclose([G(si) for si in s], k / s + c + b * s, rtol=1e-13)
+    G = N.transfer_function(N.series(N.spring(k), N.damper(c)))
+    np.testing.assert_allclose([G(si) for si in s], 1 / (s / k + 1 / c), rtol=1e-13)
+    np.testing.assert_allclose(G.poles(), [-k / c], rtol=1e-13)      # the Maxwell pole
+    G = N.transfer_function(None)
+    assert [G(si) for si in s] == [0.0] * 3
+
+
+def test_node_graph_places_elements_between_numbered_nodes():
+    # S4's strut k1 | c | (k4 + (k2 | (k3 + b))): the parallel branches span the terminals,
+    # each series link adds one junction, numbered depth first from n_nodes
+    k1, c, k4, k2, k3, b = (N.spring(1.0, "k1"), N.damper(2.0, "c"), N.spring(3.0, "k4"),
+                            N.spring(4.0, "k2"), N.spring(5.0, "k3"), N.inerter(6.0, "b"))
+    net = N.parallel(k1, c, N.series(k4, N.parallel(k2, N.series(k3, b))))
+    edges, n = N.node_graph(net)
+    assert n == 4 and edges == [N.Edge(k1, 0, 1), N.Edge(c, 0, 1), N.Edge(k4, 0, 2),
+                                N.Edge(k2, 2, 1), N.Edge(k3, 2, 3), N.Edge(b, 3, 1)]
+    edges, n = N.node_graph(net, 5, 7, 9)
+    assert n == 11 and edges == [N.Edge(k1, 5, 7), N.Edge(c, 5, 7), N.Edge(k4, 5, 9),
+                                 N.Edge(k2, 9, 7), N.Edge(k3, 9, 10), N.Edge(b, 10, 7)]
+    # three in series: two junctions in a chain; zero elements are pruned first
+    edges, n = N.node_graph(N.series(k1, N.parallel(c, N.damper(0.0)), b))
+    assert n == 4 and edges == [N.Edge(k1, 0, 2), N.Edge(c, 2, 3), N.Edge(b, 3, 1)]
+    assert N.node_graph(None) == ([], 2) and N.node_graph(N.spring(0.0), 0, 1, 6) == ([], 6)
+    assert N.node_graph(k1) == ([N.Edge(k1, 0, 1)], 2)
+
+
+def test_describe_forms():
+    k, c, b = N.spring(1.0), N.damper(1.0), N.inerter(1.0)
+    assert N.describe(None) == "open" and N.describe(N.spring(0.0)) == "open"
+    assert N.describe(N.parallel(k, N.series(c, b))) == "k | (c + b)"
+    assert N.describe(N.series(k, N.parallel(c, b))) == "k + (c | b)"
+    # a one-part group prints as its part, a name is printed as given (never parenthesized)
+    assert N.describe(N.parallel(N.series(k), c)) == "k | c"
+    assert N.describe(N.parallel(N.spring(1.0, "front k"), c)) == "front k | c"

@@ -591,31 +591,39 @@ def _pdd_law(x, v, f0, cmin, cmax, slope=1.0, v_tol=1e-6):
     return -f0 / (v * slope)
 
 
-def _s0_pdd_reference(z, dt, cmin, cmax, per_step, ms=320.0, mu=45.0, kt=190000.0,
-                      k1=22000.0):
-    """S0 (k1 | c) under PDD by a hand-written RK4: state (zs, zu, vs, vu), road linear
-    within a step, the law at every stage or held from the first. Rows: body
-    acceleration, travel, tire load kt (zu - zr), damper command at t_k. Defaults: Table
-    2's S0 on the wang2004 car; cmin = cmax makes it passive."""
-
-    def rhs(s, zr, c_hold):
-        zs, zu, vs, vu = s
-        f0 = k1 * (zs - zu)                                    # K x + F_T (eq. 12)
-        c = _pdd_law(zs - zu, vs - vu, f0, cmin, cmax) if c_hold is None else c_hold
-        f = f0 + c * (vs - vu)
-        return np.array([vs, vu, -f / ms, (f - kt * (zu - zr)) / mu]), c, -f / ms, kt * (zu - zr)
-
+def _hand_rk4(rhs, z, dt):
+    """The quarter car (zs, zu, vs, vu) from rest on road path z (linear within a step) by
+    a hand-written RK4. rhs(s, zr, stage) -> (ds/dt, damper command, body acceleration,
+    tire load), stage 0-3 within the step. Rows: body acceleration, travel, tire load,
+    damper command at t_k."""
     s, out = np.array([z[0], z[0], 0.0, 0.0]), []
     for k in range(len(z) - 1):
         zm = 0.5 * (z[k] + z[k + 1])
-        a, c, acc, tire = rhs(s, z[k], None)
+        a, c, acc, tire = rhs(s, z[k], 0)
         out.append((acc, s[0] - s[1], tire, c))
-        hold = c if per_step else None
-        b = rhs(s + 0.5 * dt * a, zm, hold)[0]
-        e = rhs(s + 0.5 * dt * b, zm, hold)[0]
-        f = rhs(s + dt * e, z[k + 1], hold)[0]
+        b = rhs(s + 0.5 * dt * a, zm, 1)[0]
+        e = rhs(s + 0.5 * dt * b, zm, 2)[0]
+        f = rhs(s + dt * e, z[k + 1], 3)[0]
         s = s + dt / 6.0 * (a + 2.0 * b + 2.0 * e + f)
     return np.array(out).T
+
+
+def _s0_pdd_reference(z, dt, cmin, cmax, per_step, ms=320.0, mu=45.0, kt=190000.0,
+                      k1=22000.0):
+    """S0 (k1 | c) under PDD by :func:`_hand_rk4`, the law at every stage or held from the
+    first. Defaults: Table 2's S0 on the wang2004 car; cmin = cmax makes it passive."""
+    held = [None]
+
+    def rhs(s, zr, stage):
+        zs, zu, vs, vu = s
+        f0 = k1 * (zs - zu)                                    # K x + F_T (eq. 12)
+        if stage == 0 or not per_step:
+            held[0] = _pdd_law(zs - zu, vs - vu, f0, cmin, cmax)
+        f = f0 + held[0] * (vs - vu)
+        return (np.array([vs, vu, -f / ms, (f - kt * (zu - zr)) / mu]), held[0], -f / ms,
+                kt * (zu - zr))
+
+    return _hand_rk4(rhs, z, dt)
 
 
 @pytest.mark.parametrize("update", ["stage", "step"])
@@ -674,27 +682,21 @@ def _s1_pdd_reference(z, dt, p, lagged):
     ms, mu, kt, k1, b, cmin, cmax = (p[k] for k in ("ms", "mu", "kt", "k1", "b", "cmin", "cmax"))
     D = 1.0 + b / ms + b / mu
 
-    def rhs(s, zr, c_last):
+    last = [cmin]
+
+    def rhs(s, zr, stage):
         zs, zu, vs, vu = s
         x, v, ft = zs - zu, vs - vu, kt * (zu - zr)
         f0 = (k1 * x + b * ft / mu) / D
         if lagged:
-            c = _pdd_law(x, v, f0 + (1.0 / D - 1.0) * c_last * v, cmin, cmax)
+            c = _pdd_law(x, v, f0 + (1.0 / D - 1.0) * last[0] * v, cmin, cmax)
         else:
             c = _pdd_law(x, v, f0, cmin, cmax, slope=1.0 / D)
+        last[0] = c
         F = f0 + c * v / D
         return np.array([vs, vu, -F / ms, (F - ft) / mu]), c, -F / ms, ft
 
-    s, out, cl = np.array([z[0], z[0], 0.0, 0.0]), [], cmin
-    for k in range(len(z) - 1):
-        zm = 0.5 * (z[k] + z[k + 1])
-        a, cl, acc, tire = rhs(s, z[k], cl)
-        out.append((acc, s[0] - s[1], tire, cl))
-        b2, cl = rhs(s + 0.5 * dt * a, zm, cl)[:2]
-        e, cl = rhs(s + 0.5 * dt * b2, zm, cl)[:2]
-        f, cl = rhs(s + dt * e, z[k + 1], cl)[:2]
-        s = s + dt / 6.0 * (a + 2.0 * b2 + 2.0 * e + f)
-    return np.array(out).T
+    return _hand_rk4(rhs, z, dt)
 
 
 @pytest.mark.parametrize("s1_loop", ["exact", "lagged"])

@@ -50,6 +50,8 @@ def main(argv=None):
     args = p.parse_args(argv)
     if args.size < 1 or args.min_per_module < 1:
         sys.exit("--size and --min-per-module must be positive")
+    if not any(Path("mutants").rglob("*.py.meta")):
+        sys.exit("no mutmut results under mutants/: start `make mutation` first")
     stratum = not_run_by_module()
     if not stratum:
         sys.exit("every mutant has a result: nothing to sample (a census needs no sample)")

@@ -149,7 +149,8 @@ def first_call_cost():
             "engine.simulate('S4', None, 'pdd', [0], 0.01); print(time.perf_counter() - t)")
     out = {}
     with tempfile.TemporaryDirectory() as cache:
-        env = dict(os.environ, NUMBA_CACHE_DIR=cache, XDG_CACHE_HOME=cache)
+        env = dict(os.environ, ISDREF_CACHE_DIR=cache, NUMBA_CACHE_DIR=cache,
+                   XDG_CACHE_HOME=cache)
         for label in ("cold", "warm"):
             r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                                text=True, check=True)

@@ -9,7 +9,7 @@ Examples
 --------
 >>> import isdref
 >>> r = isdref.linear_rms("k | (c + b)", road=isdref.Road(kind="white-velocity",
-...                        speed=25.0, gq=5e-5))
+...                        speed=25.0, gq=5e-5), vehicle="smith_wang2004")
 >>> round(r.J1, 3), r.stable
 (1.585, True)
 >>> r.to_frame().loc["J1", "unit"]
@@ -44,6 +44,8 @@ class LinearResult:
     Attributes
     ----------
     layout, expression : str
+    vehicle : str
+        The quarter car (registry name) whose ms, mu, kt were used.
     J1, J2, J3 : float
         RMS body acceleration (m/s^2), working space (m), dynamic tire load (N).
     stable, stationary : bool
@@ -58,6 +60,7 @@ class LinearResult:
 
     layout: str
     expression: str
+    vehicle: str
     J1: float
     J2: float
     J3: float
@@ -86,6 +89,10 @@ class SimulationResult:
     Attributes
     ----------
     layout, expression, law, engine : str
+    vehicle : str
+        The quarter car (registry name) whose ms, mu, kt were used.
+    parameters : dict
+        Every value used (SI).
     seeds : list of int
     J : ndarray, (seeds, 3)
         Per-seed RMS values J1-J3.
@@ -103,6 +110,8 @@ class SimulationResult:
     expression: str
     law: str
     engine: str
+    vehicle: str
+    parameters: dict
     seeds: list
     J: np.ndarray
     mean: dict
@@ -135,10 +144,7 @@ def layout(name_or_expression: str, controlled: str | None = None) -> Layout:
     >>> isdref.layout("k | (c + b)").defaults["b"]       # the registry entry it matches
     333.0
     """
-    try:
-        return registry.get(name_or_expression)
-    except IsdrefError:
-        return registry.layout_for(name_or_expression, controlled)
+    return registry.lookup(name_or_expression, controlled)
 
 
 def quarter_car(layout: str | Layout, values: dict | None = None,
@@ -167,7 +173,8 @@ def linear_rms(layout: str | Layout, values: dict | None = None, road: Road | No
     LinearResult
     """
     res = linear.summary(layout, values or {}, damping, road or Road(), vehicle)
-    return LinearResult(res["structure"], res["expression"], res["J1"], res["J2"], res["J3"],
+    return LinearResult(res["structure"], res["expression"], res["vehicle"], res["J1"],
+                        res["J2"], res["J3"],
                         res["stable"], res["stationary"], res["min_damping_ratio"],
                         res["min_damping_freq_hz"], res["hidden_modes_hz"], res["parameters"],
                         res["road"], res["realization"])
@@ -220,7 +227,9 @@ def simulate(layout: str | Layout, values: dict | None = None, law: str | None =
     else:
         raise IsdrefError(f"unknown engine {engine_name!r}; choose fast or mujoco")
     s = engine.summarize(res)
-    return SimulationResult(lay.name, lay.expression, law, engine_name, seeds, res.J[0],
+    car = quartercar.build(lay, values, vehicle)
+    return SimulationResult(lay.name, lay.expression, law, engine_name, car.vehicle,
+                            car.params, seeds, res.J[0],
                             {k: s[k] for k in ("J1", "J2", "J3")}, s["band"],
                             s["controller_stats"], s["growth"], s["warnings"],
                             {"duration": duration, "dt": dt, "warmup": warmup,

@@ -160,8 +160,10 @@ def _car(args, kind=None):
     if kind is not None and v.kind != kind:
         raise IsdrefError(f"vehicle {v.name} is a {v.kind} car, not a {kind} car")
     values = _parse_set(args.set)
-    if args.network is not None or args.structure is not None or values:
-        expr = args.network if args.network is not None else args.structure
+    if args.structure is not None and args.network is not None:
+        raise IsdrefError("name a layout (e.g. S4) or give --network EXPR, not both")
+    expr = args.network if args.network is not None else args.structure
+    if expr is not None or values or args.controlled is not None:
         v = v.with_strut(expr, values, args.controlled)
     return v
 
@@ -171,6 +173,7 @@ def _print_linear(res):
     damper = (f"controlled damper {res['controlled']} fixed at {res['damping']:g} N s/m"
               if res["controlled"] else "no controlled damper")
     print(f"{res['structure']}: {res['expression']}  ({damper})")
+    print(_car_line(res["vehicle"], res["parameters"]))
     r = res["road"]
     print(f"road: {r['kind']}, Gq {r['gq']:.3g} m^3, u = {r['speed']:g} m/s")
     print(f"  {'J1  RMS body acceleration':32s} {res['J1']:12.6g} m/s^2")
@@ -181,6 +184,13 @@ def _print_linear(res):
     if not res["stationary"]:
         print(f"  warning: damping ratio below {STATIONARY_DAMPING:g}: the RMS above is "
               "the exact stationary value, but no finite simulation approaches it")
+
+
+def _car_line(vehicle, params):
+    """The quarter car and every value used, one line."""
+    strut = ", ".join(f"{k} {v:g}" for k, v in params.items() if k not in registry.VEHICLE_PARAMS)
+    return (f"car: {vehicle} (ms {params['ms']:g} kg, mu {params['mu']:g} kg, kt "
+            f"{params['kt']:g} N/m); strut: {strut or 'no values'} (SI)")
 
 
 def _cmd_linear(args):
@@ -225,7 +235,8 @@ def _cmd_simulate(args):
         res = engine.simulate(layout, values, law, seeds, args.duration, args.dt, road,
                               warmup=args.warmup, progress=True, vehicle=vehicle, **options)
     car = quartercar.build(layout, values, vehicle)
-    out = {"structure": car.name, "expression": layout.expression, "controller": law,
+    out = {"structure": car.name, "expression": layout.expression, "vehicle": car.vehicle,
+           "controller": law,
            "engine": args.engine, **engine.summarize(res),
            "weak_mode": _weak_mode(car, law), "seeds": seeds, "duration": args.duration,
            "dt": args.dt, "warmup": args.warmup, "options": options,
@@ -243,6 +254,7 @@ def _print_simulate(out):
           f"{out['duration']:g} s, "
           f"dt = {out['dt']:g} s, {out['road']['kind']} road, Gq {out['road']['gq']:.3g} m^3 at "
           f"{out['road']['speed']:g} m/s")
+    print("  " + _car_line(out["vehicle"], out["parameters"]))
     units = {"J1": "m/s^2", "J2": "m", "J3": "N"}
     names = {"J1": "RMS body acceleration", "J2": "RMS working space",
              "J3": "RMS dynamic tire load"}
@@ -297,6 +309,7 @@ def _cmd_vehicle(args):
     linear = vehiclelinear.rms(model, c, road, args.tracks)
     out = {"vehicle": v.name, "kind": v.kind,
            "struts": {k.name: k.layout.expression for k in v.corners},
+           "parameters": v.parameters(),
            "controller": law, "engine": args.engine, "road": road.to_dict(),
            "tracks": args.tracks, "input": "bump" if args.bump is not None else "random",
            "duration": args.duration, "warmup": args.warmup, "dt": args.dt, **res,
@@ -330,8 +343,15 @@ def _print_vehicle(out):
           f"{out['road']['gq']:.3g} m^3 at {out['road']['speed']:g} m/s; "
           f"{len(out['seeds'])} seed(s) x {out['duration']:g} s, first {out['warmup']:g} s "
           "left out")
+    p = out["parameters"]
+    print("  body: " + ", ".join(f"{k} {p[k]:g}" for k in ("ms", "Ix", "Iy", "a", "b",
+                                                         "track_front", "track_rear") if k in p)
+          + " (kg, kg m^2, m)")
     for name, expr in out["struts"].items():
-        print(f"  strut {name}: {expr}")
+        corner = p["corners"][name]
+        vals = ", ".join(f"{k} {x:g}" for k, x in corner.items()
+                         if k not in ("strut", "controlled"))
+        print(f"  corner {name}: strut {expr}; {vals} (SI)")
 
     def val(d):
         se = f" +- {d['se']:.2g}" if "se" in d else ""

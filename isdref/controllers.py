@@ -39,9 +39,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
+from ._jit import njit
 from .errors import IsdrefError
 
 LAWS = ("passive", "pdd", "skyhook", "groundhook", "add", "sh-add")
@@ -50,7 +50,7 @@ S1_LOOP = ("exact", "lagged")       # S1 algebraic loop: solved exactly / last-s
 UPDATES = ("stage", "step")         # law evaluated at every RK4 stage / once per step
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def pdd_cases(x, v, f0, slope, cmin, cmax, v_tol):
     """PDD law of eq. 12 in its case form (transition case checked first).
 
@@ -68,13 +68,13 @@ def pdd_cases(x, v, f0, slope, cmin, cmax, v_tol):
     return -f0 / (v * slope)                          # W_d = 0
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def pdd_clip(v, f0, slope, cmin, cmax):
     """PDD law as clip(-(K x + F_T) / v, cmin, cmax), equivalent for v != 0."""
     return min(max(-f0 / (v * slope), cmin), cmax)
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def command(law, cmin, cmax, c_fixed, v_tol, alpha, x, v, vs, vu, f0, slope, acc):
     """Damping coefficient in N s/m commanded by `law` (an index into LAWS).
 

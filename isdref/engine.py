@@ -27,9 +27,9 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
-import numba
 import numpy as np
 
+from ._jit import njit
 from . import controllers, guards, kernelgen, quartercar
 from .errors import IsdrefError, NumericalError
 from .road import Road, RoadStream
@@ -98,7 +98,7 @@ def pack(cars):
     return Packed(A, br, bu, Cm, dr, du, t, NPOS, np.array([car.params["ms"] for car in cars]))
 
 
-@numba.njit(cache=True, inline="always", fastmath=_FAST)
+@njit(cache=True, inline="always", fastmath=_FAST)
 def _row(C, p, i, x, n):
     s = 0.0
     for j in range(n):
@@ -106,7 +106,7 @@ def _row(C, p, i, x, n):
     return s
 
 
-@numba.njit(cache=True, inline="always", fastmath=_FAST)
+@njit(cache=True, inline="always", fastmath=_FAST)
 def _damping(p, Cm, dr, du, n, x, zr, c_last, law, cp, lagged):
     """Measurements of the suspension and the law's damping command (N s/m).
 
@@ -129,7 +129,7 @@ def _damping(p, Cm, dr, du, n, x, zr, c_last, law, cp, lagged):
     return c, v, acc0
 
 
-@numba.njit(cache=True, fastmath=_FAST)
+@njit(cache=True, fastmath=_FAST)
 def damping_command(Cm, dr, du, x, zr, c_last, law, cp, lagged):
     """The damping command for one state `x` of parameter set 0.
 
@@ -139,7 +139,7 @@ def damping_command(Cm, dr, du, x, zr, c_last, law, cp, lagged):
     return _damping(0, Cm, dr, du, x.shape[0], x, zr, c_last, law, cp, lagged)[0]
 
 
-@numba.njit(cache=True, inline="always", fastmath=_FAST)
+@njit(cache=True, inline="always", fastmath=_FAST)
 def _sample(m, has_prev, dt, acc, trav, tire, c, cmin, cmax, ctol):
     """One output sample added to a run's streamed metrics (a pure function, so that the
     kernel keeps them in registers).
@@ -165,7 +165,7 @@ def _sample(m, has_prev, dt, acc, trav, tire, c, cmin, cmax, ctol):
             float(g))
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def load_metrics(sums, counts, acc_prev, regime, r):
     """Run r's metrics as the tuple :func:`_sample` takes."""
     return (sums[r, 0], sums[r, 1], sums[r, 2], sums[r, 3], float(counts[r, 0]),
@@ -173,7 +173,7 @@ def load_metrics(sums, counts, acc_prev, regime, r):
             float(regime[r]))
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def store_metrics(m, sums, counts, acc_prev, regime, r):
     """Write the tuple of :func:`_sample` back into run r's arrays."""
     for i in range(4):
@@ -183,7 +183,7 @@ def store_metrics(m, sums, counts, acc_prev, regime, r):
     regime[r] = int(m[9])
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def metrics_from_history(hist, dt, cmin, cmax, first, start, stop, sums, counts, acc_prev,
                          regime):
     """Stream samples start..stop-1 of one recorded run (rows: body acceleration,

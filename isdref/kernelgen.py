@@ -8,9 +8,9 @@ pattern, a kernel whose right-hand side is straight-line code over local scalars
 (one multiply-add per nonzero, nothing else), compiles it with numba and caches it on
 disk, one per pattern and damping law (the law a compile-time constant, so that the
 other laws' branches fold away): the generated source lives in
-``<cache>/isdref-kernels/k_<hash>.py`` (XDG cache
-folder, or a temporary folder when that is not writable) so that numba's own cache
-serves later processes.
+``<build>/kernels/k_<hash>.py``, ``<build>`` the cache folder of this build of the
+compiled sources (:func:`isdref._jit.build_dir`), so that numba's own cache serves later
+processes and a change to the law or the engine is never served stale.
 
 Each run is integrated by the same arithmetic whatever the batch around it (runs are
 independent loop iterations), so results do not depend on batching or threading, bit
@@ -22,32 +22,32 @@ The law is :func:`isdref.controllers.command` and the metrics are
 from __future__ import annotations
 
 import hashlib
-import re
 import importlib.util
 import os
+import re
 import sys
-import tempfile
-from pathlib import Path
+
+from . import _jit
 
 _TEMPLATE = '''"""isdref generated kernel (isdref.kernelgen); pattern {key}."""
-import numba
 import numpy as np
 
 from isdref import controllers
+from isdref._jit import njit
 from isdref.engine import BLOW_UP, _sample, load_metrics, store_metrics
 
 _FAST = {fast}   # fast-math flags, in the source so that a change recompiles
 LAW = {law}                      # a compile-time constant: the other laws' branches fold away
 
 
-@numba.njit(cache=True, inline="always", fastmath=_FAST)
+@njit(cache=True, inline="always", fastmath=_FAST)
 def _rhs(p, lagged, hold, c_hold, c_last, zr, {xargs}):
     """x' = A x + b_r z_r + b_u c v and the law's command; returns (dx..., c, acc, travel,
     tire). `p` holds the run's values (a tuple: loaded once per run, kept in registers)."""
 {rhs}
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=_FAST)
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FAST)
 def run_chunk(v, seed, lagged, per_step, z, dt, k0, warm, X, c_last, acc_prev, regime,
               sums, counts, fail, rec, rec_every, r_start, r_stop):
     """Advance runs r_start .. r_stop - 1 over one chunk of road samples (RK4, eq. 1 +
@@ -149,8 +149,8 @@ def _source(key, pattern, law):
         k1=ks["a"], k2=ks["b"], k3=ks["e"], k4=ks["f"], i_cp=o["cp"], i_cp1=o["cp"] + 1,
         alive=" and ".join(f"abs(x{i}) <= BLOW_UP" for i in range(n)), update=update, **step)
     head, rhs_and_rest = text.split("def _rhs(", 1)
-    rhs, rest = rhs_and_rest.split("@numba.njit", 1)
-    return head + "def _rhs(" + re.sub(r"v\[(\d+), r\]", r"p[\1]", rhs) + "@numba.njit" + rest
+    rhs, rest = rhs_and_rest.split("@njit", 1)
+    return head + "def _rhs(" + re.sub(r"v\[(\d+), r\]", r"p[\1]", rhs) + "@njit" + rest
 
 
 def layout(A_nz, rB, rU, M_nz, n, i_acc):
@@ -184,20 +184,6 @@ def layout(A_nz, rB, rU, M_nz, n, i_acc):
             "i_acc": int(i_acc), "offsets": offsets, "rows": k}
 
 
-def _cache_dir():
-    base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "isdref-kernels"
-    try:
-        base.mkdir(parents=True, exist_ok=True)
-        probe = base / ".probe"
-        probe.write_text("")
-        probe.unlink()
-        return base
-    except OSError:
-        base = Path(tempfile.gettempdir()) / f"isdref-kernels-{os.getuid()}"
-        base.mkdir(parents=True, exist_ok=True)
-        return base
-
-
 _LOADED = {}
 
 
@@ -207,9 +193,11 @@ def kernel(pattern, law):
     text = repr(({k: pattern[k] for k in ("A", "rB", "rU", "M", "n", "i_acc")}, int(law)))
     key = hashlib.sha256(text.encode()).hexdigest()[:16]
     if key not in _LOADED:
-        path = _cache_dir() / f"k_{key}.py"
+        folder = _jit.build_dir() / "kernels"
+        folder.mkdir(exist_ok=True)
+        path = folder / f"k_{key}.py"
         source = _source(key, pattern, law)
-        if not path.exists() or path.read_text() != source:
+        if path.is_symlink() or not path.is_file() or path.read_text() != source:
             tmp = path.with_suffix(f".{os.getpid()}.tmp")
             tmp.write_text(source)
             os.replace(tmp, path)                           # atomic: concurrent writers agree

@@ -335,6 +335,7 @@ def summary(layout, values, damping, road, vehicle=None):
     return {
         "structure": car.name,
         "expression": car.layout.expression,
+        "vehicle": car.vehicle,
         **rms,
         "stable": m.stable,
         "min_damping_ratio": m.min_damping_ratio,

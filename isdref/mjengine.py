@@ -19,10 +19,10 @@ import contextlib
 import math
 
 import mujoco
-import numba
 from mujoco import rollout
 import numpy as np
 
+from ._jit import njit
 from . import controllers, engine, mjcf
 from .errors import IsdrefError, NumericalError
 
@@ -82,7 +82,7 @@ def _context(lay, ctrl, dt):
     return np.concatenate([np.asarray(x, dtype=float) for x in parts])
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _control(ctx, z, c_rec, qpos, qvel, t, ctrl, q0, u0):
     """One control-callback call for one car: road at time t, then the shared damping
     law. The car's joints start at qpos[q0] (and qvel[q0]), its actuators at ctrl[u0].
@@ -125,7 +125,7 @@ def _control(ctx, z, c_rec, qpos, qvel, t, ctrl, q0, u0):
     ctrl[u0 + 1] = c
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _control_batch(ctxs, z, c_rec, qpos, qvel, t, ctrl, nj):
     """The control callback of N cars in one model: the same per-car code, looped."""
     for i in range(ctxs.shape[0]):
@@ -363,13 +363,14 @@ def simulate(structure, values=None, law="passive", seeds=(0,), duration=100.0, 
     road = road or Road()
     engine.check_run(duration, dt, warmup)
     n_steps = int(round(duration / dt))
-    car = mjcf.layout(structure, values).car
+    car = mjcf.layout(structure, values, vehicle=vehicle).car
     ctrl = controllers.for_car(law, car, **options)
     warnings = engine.check_step([car], [ctrl], dt)
     hist = []
     for seed in seeds:
         z = RoadStream(road, dt, np.random.default_rng(int(seed))).take(n_steps, include_start=True)
-        hist.append(simulate_path(car.layout, z, dt, law, car.params, **options))
+        hist.append(simulate_path(car.layout, z, dt, law, car.params, vehicle=vehicle,
+                                  **options))
     res = engine.result_from_histories(hist, dt, car.params["cmin"], car.params["cmax"], seeds,
                                        warmup)
     engine.check_result(res, road)

@@ -93,6 +93,8 @@ class QuarterCar:
     mech : realize.Mechanism
     real : realize.Realization
         Inputs [z_r, u]; u the controlled damper's force (N).
+    vehicle : str
+        The quarter car whose constants ms, mu, kt are the defaults (a registry name).
     """
 
     layout: registry.Layout
@@ -101,6 +103,7 @@ class QuarterCar:
     n_nodes: int
     mech: realize.Mechanism = field(repr=False)
     real: realize.Realization = field(repr=False)
+    vehicle: str = registry.DEFAULT_VEHICLE
 
     @property
     def name(self):
@@ -182,15 +185,9 @@ def mechanism(edges, n_nodes, p):
 
 
 def resolve(layout, controlled=None):
-    """A registry name, a network expression or a Layout, as a Layout."""
-    if isinstance(layout, registry.Layout):
-        return layout
-    try:
-        return registry.get(layout)
-    except IsdrefError:
-        if any(ch in str(layout) for ch in "+|") or str(layout)[:1] in "kcb":
-            return registry.layout_for(layout, controlled)
-        raise
+    """A registry name, a network expression or a Layout, as a Layout
+    (:func:`isdref.registry.lookup`)."""
+    return registry.lookup(layout, controlled)
 
 
 def build(layout, values=None, vehicle=None):
@@ -219,7 +216,8 @@ def build(layout, values=None, vehicle=None):
     {'dynamic': 1, 'first_order': 0, 'static': 0, 'free': 1}
     """
     layout = resolve(layout)
+    vehicle = vehicle or layout.vehicle
     p = check_params(layout, values or {}, vehicle)
     edges, n_nodes = networks.node_graph(layout.passive_part(p))
     real = realize.realize(mechanism(edges, n_nodes, p))
-    return QuarterCar(layout, p, edges, n_nodes, mechanism(edges, n_nodes, p), real)
+    return QuarterCar(layout, p, edges, n_nodes, mechanism(edges, n_nodes, p), real, vehicle)

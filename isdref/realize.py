@@ -46,8 +46,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-import numba
-
+from ._jit import njit
 from . import guards
 from .errors import IsdrefError, NumericalError
 
@@ -320,7 +319,7 @@ def _analyse(mech):
     return _Structure(T, D, first, static, dyn, inc, W, n_free, tau)
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _core(base_M, base_K, Db, vb, Dc, vc, Dk, vk, D, F, S, W, Bg):
     """The numbers of a realization: element matrices, static condensation, first-order
     form (module docstring). Real or complex (complex-step derivatives) inputs.

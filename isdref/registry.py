@@ -9,8 +9,10 @@ numbers from the paper's tables, :mod:`isdref.paper`); the standard layouts of t
 inerter literature are others. Nothing downstream special-cases a name: studies
 ask the registry for a group (``layouts('wang2024')``).
 
-A strut written by the user (``layout_for('k | (c + b)')``) takes the defaults of
-the registry entry whose network it is (compared in canonical form), if any.
+A strut written by the user (``layout_for('k | (c + b)')``) takes the element defaults
+and bounds of the registry entry whose network it is (compared in canonical form), if
+any, but never its car: how a network is spelled does not choose the vehicle (that is
+:data:`DEFAULT_VEHICLE` unless the caller names one).
 """
 from __future__ import annotations
 
@@ -25,6 +27,7 @@ from .errors import IsdrefError
 from .networks import Element
 
 VEHICLE_PARAMS = ("ms", "mu", "kt")
+DEFAULT_VEHICLE = "wang2024"     # the quarter car of a user's strut unless one is named
 LAW_PARAMS = ("cmin", "cmax")
 
 
@@ -202,9 +205,10 @@ def layout_for(expression, controlled=None):
     Returns
     -------
     Layout
-        Named ``'custom'``, with the defaults, bounds and vehicle of the registry
-        entry whose network it is, if any (the law is passive unless a damper is
-        controlled and the entry says otherwise).
+        Named ``'custom'``, with the element defaults and bounds of the registry entry
+        whose network it is, if any (the law is passive unless a damper is controlled
+        and the entry says otherwise); its vehicle is :data:`DEFAULT_VEHICLE`, whatever
+        the entry's.
     """
     template = expr.parse(expression)
     if controlled is None:
@@ -218,9 +222,48 @@ def layout_for(expression, controlled=None):
         defaults.setdefault("cmax", defaults[controlled])
     law = known.law if known and controlled == known.controlled else "passive"
     return Layout("custom", expr.format(template), defaults, dict(known.bounds) if known else {},
-                  controlled, law, known.vehicle if known else "wang2024", "custom",
+                  controlled, law, DEFAULT_VEHICLE, "custom",
                   f"user network (as {known.name})" if known else "user network",
                   known.citation if known else "")
+
+
+def _with_controlled(lay, controlled):
+    """A layout with another controlled damper (checked), or itself."""
+    if controlled is None or controlled == lay.controlled:
+        return lay
+    check_controlled(lay.template, controlled)
+    return Layout(lay.name, lay.expression, lay.defaults, lay.bounds, controlled, lay.law,
+                  lay.vehicle, lay.group, lay.description, lay.citation)
+
+
+def lookup(name_or_expression, controlled=None):
+    """A registry name or a network expression, as a Layout: the one resolver of every
+    command, the API and the vehicles.
+
+    Parameters
+    ----------
+    name_or_expression : str or Layout
+        A registry name ('S4', 'series'), a network expression ('k | (c + b)'), or a
+        Layout (returned as it is, or with `controlled`).
+    controlled : str, optional
+        The damper a semi-active law drives (checked: a direct damper branch).
+
+    Raises
+    ------
+    IsdrefError
+        Neither a registered name nor a network; a controlled name that is not a direct
+        damper branch.
+    """
+    if isinstance(name_or_expression, Layout):
+        return _with_controlled(name_or_expression, controlled)
+    text = str(name_or_expression)
+    try:
+        lay = get(text)
+    except IsdrefError:
+        if any(ch in text for ch in "+|()") or text.strip()[:1] in ("k", "c", "b"):
+            return layout_for(text, controlled)
+        raise
+    return _with_controlled(lay, controlled)
 
 
 def resolve(name=None, network=None, controlled=None):
@@ -235,12 +278,7 @@ def resolve(name=None, network=None, controlled=None):
         raise IsdrefError("name a layout (e.g. S4) or give --network EXPR, not both")
     if network is not None:
         return layout_for(network, controlled)
-    lay = get(name)
-    if controlled is not None and controlled != lay.controlled:
-        check_controlled(lay.template, controlled)
-        lay = Layout(lay.name, lay.expression, lay.defaults, lay.bounds, controlled, lay.law,
-                     lay.vehicle, lay.group, lay.description, lay.citation)
-    return lay
+    return _with_controlled(get(name), controlled)
 
 
 def literature_case():

@@ -30,9 +30,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
+from ._jit import njit
 from .errors import IsdrefError
 
 GRADES = {g: 16e-6 * 4.0**i for i, g in enumerate("ABCDEFGH")}   # Gq(n0), m^3 (ISO 8608)
@@ -175,7 +175,7 @@ class Road:
         return RoadStream(self, dt, rng).take(n_steps, include_start=True)
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _ou_fill(z, phi, sd, xi, out):
     """out[k] = phi out[k-1] + sd xi[k] from out[-1] = z: exact OU steps (eq. 14)."""
     for k in range(xi.shape[0]):

@@ -134,36 +134,79 @@ class Vehicle:
         return COORDS[self.kind]
 
     def with_strut(self, expression=None, values=None, controlled=None):
-        """This vehicle with every corner's strut replaced (or re-valued).
+        """This vehicle with every corner's strut replaced or re-valued, and its body and
+        wheel constants changed.
 
         Parameters
         ----------
         expression : str, optional
-            A network expression or registry name for every corner (default: keep).
+            A registry name (its own defaults) or a network expression for every corner
+            (default: keep each corner's strut). An expression takes each corner's own
+            values for the elements it shares with the corner's strut, the defaults of
+            the registry entry it matches for the rest.
         values : dict, optional
-            Values for every corner, over the corner's own values (same strut) or the
-            new strut's registry defaults.
+            ``{name: value}`` in SI units over those: the body's ``ms``, ``Iy`` (and
+            ``Ix`` for a full car), every wheel's ``mu`` and ``kt``, and the strut's
+            parameters, for every corner.
         controlled : str, optional
+            The damper a semi-active law drives (a direct damper branch).
+
+        Raises
+        ------
+        IsdrefError
+            A name that is none of these (the known ones listed), a bad value.
         """
+        values = dict(values or {})
+        body = {k: values.pop(k) for k in list(values) if k in _BODY_PARAMS[self.kind]}
+        wheel = {k: values.pop(k) for k in list(values) if k in _WHEEL_PARAMS}
         out = []
         for c in self.corners:
             if expression is None:
-                lay, vals = c.layout, _complete(c.layout, c.values, values or {})
+                lay = registry.lookup(c.layout, controlled)
+                base = c.values
             else:
-                lay = _layout(expression, controlled)
-                vals = _complete(lay, lay.defaults, values or {})
+                lay = registry.lookup(expression, controlled)
+                own = {k: v for k, v in c.values.items() if k in lay.params}
+                base = {**lay.defaults, **own} if lay.name == "custom" else lay.defaults
+            unknown = sorted(set(values) - set(lay.params))
+            if unknown:
+                known = _BODY_PARAMS[self.kind] + _WHEEL_PARAMS + lay.params
+                raise IsdrefError(f"unknown parameter {unknown[0]!r} for the {self.kind} car "
+                                  f"{self.name} with {lay.expression!r}; known: "
+                                  f"{', '.join(known)}")
+            vals = _complete(lay, base, values)
             _check_values(lay, vals, f"corner {c.name}")
-            out.append(Corner(c.name, c.x, c.y, c.mu, c.kt, lay, vals, c.track, c.rear))
-        return Vehicle(self.name, self.kind, self.ms, self.Ix, self.Iy, self.a, self.b,
+            mu, kt = (_checked(k, wheel[k], f"corner {c.name}") if k in wheel
+                      else getattr(c, k) for k in _WHEEL_PARAMS)
+            out.append(Corner(c.name, c.x, c.y, mu, kt, lay, vals, c.track, c.rear))
+        ms, Ix, Iy = (_checked(k, body[k], f"vehicle {self.name}") if k in body
+                      else getattr(self, k) for k in ("ms", "Ix", "Iy"))
+        return Vehicle(self.name, self.kind, ms, Ix, Iy, self.a, self.b,
                        self.track_front, self.track_rear, self.seat, tuple(out), self.source,
                        self.provenance)
 
+    def parameters(self):
+        """Every value the car uses: body constants and, per corner, the wheel's and the
+        strut's (SI units), as a dict for outputs."""
+        body = {k: getattr(self, k) for k in _BODY_PARAMS[self.kind]}
+        return {**body, "a": self.a, "b": self.b,
+                **({"track_front": self.track_front, "track_rear": self.track_rear}
+                   if self.kind == "full" else {}),
+                "corners": {c.name: {"mu": c.mu, "kt": c.kt, "strut": c.layout.expression,
+                                     "controlled": c.layout.controlled, **c.values}
+                            for c in self.corners}}
 
-def _layout(expression, controlled=None):
-    try:
-        return registry.get(expression)
-    except IsdrefError:
-        return registry.layout_for(expression, controlled)
+
+_BODY_PARAMS = {"half": ("ms", "Iy"), "full": ("ms", "Ix", "Iy")}
+_WHEEL_PARAMS = ("mu", "kt")
+
+
+def _checked(name, value, where):
+    """A body or wheel constant: a finite number > 0."""
+    v = registry.check_value(name, value)
+    if not v > 0:
+        raise IsdrefError(f"{where}: {name} must be > 0, got {value!r}")
+    return v
 
 
 def _complete(layout, defaults, given):
@@ -266,7 +309,7 @@ def _corner(name, kind, c, ax, where):
     if "strut" not in ax:
         raise IsdrefError(f"{where}: missing field 'strut'")
     try:
-        lay = _layout(str(ax["strut"]))
+        lay = registry.lookup(str(ax["strut"]))
     except IsdrefError as exc:
         raise IsdrefError(f"{where}: {exc}") from None
     given = _table(ax, "values", where)

@@ -28,8 +28,10 @@ evaluations:
   E[X(t) X(t - tau)^T] = e^{A tau} P.
 
 The two agree to the quadrature's tolerance (tests). The road must be the filtered
-road of eq. 14: with road-velocity white noise the two tracks of a full car drift
-apart as a random walk and the warp travel is not stationary.
+road of eq. 14. With road-velocity white noise the outputs of a half car, and of a
+full car on identical or correlated tracks, are stationary too (only independent
+tracks drift apart), but the elevation is a random walk and the closed form above
+needs a stationary road state: that road is not offered for vehicles.
 """
 from __future__ import annotations
 
@@ -54,9 +56,11 @@ QUAD_EPSREL = 1e-8           # relative tolerance of rms_spectral's quadrature
 def check_road(road):
     """A vehicle needs the filtered road of eq. 14 (module docstring)."""
     if road.omega_c <= 0:
-        raise IsdrefError("a vehicle needs the filtered road of eq. 14 (--road filtered): "
-                          "with road-velocity white noise its tracks drift apart as a random "
-                          "walk and the travel is not stationary")
+        raise IsdrefError("the half and full cars take the filtered road of eq. 14 (--road "
+                          "filtered) only: with road-velocity white noise the elevation is a "
+                          "random walk, and their exact reference, which sums the front and "
+                          "the delayed rear wheels' responses, needs a stationary road state; "
+                          "the quarter car takes both roads")
 
 
 def weighted_outputs(model):
@@ -114,7 +118,7 @@ def rms_spectral(model, c, road, tracks="correlated"):
     """
     check_road(road)
     c = np.asarray(c, dtype=float)
-    _check_stable(model, c)
+    A_min = stationary_closed(model, c)[0]
     v = model.vehicle
     names = model.output_names()
     weighted = weighted_outputs(model)
@@ -138,7 +142,7 @@ def rms_spectral(model, c, road, tracks="correlated"):
         smooth, B = parts(f)
         return smooth + np.real(B * np.exp(1j * omega * f))
 
-    lam = np.linalg.eigvals(model.closed(c)[0])
+    lam = np.linalg.eigvals(A_min)
     peaks = sorted({abs(l.imag) / (2 * np.pi) for l in lam if l.imag > 0})
     f_hi = max(200.0, 4.0 * max(peaks, default=1.0))
     # outputs in different units: scale each to O(1) (a coarse log-grid estimate) so that
@@ -166,13 +170,31 @@ def rms_spectral(model, c, road, tracks="correlated"):
                     np.sqrt(np.maximum(total, 0.0)).tolist()))
 
 
-def _check_stable(model, c):
-    lam = np.linalg.eigvals(model.closed(c)[0])
+def stationary_closed(model, c):
+    """(A, B, C, D) of the car with fixed dampers (:meth:`~isdref.vehicle.VehicleModel.closed`)
+    over the modes the roads reach and the outputs see, refused unless those are stable.
+
+    As for the quarter car (:func:`isdref.linear.minimal_part`): a mode that no road
+    input excites and no output sees (the antisymmetric mode of two identical parallel
+    branches of a strut) is hidden, and only the rest must be stable.
+
+    Raises
+    ------
+    NumericalError
+        A mode the outputs see is undamped or growing: no stationary RMS.
+    """
+    from .linear import minimal_part
+    A, B, C, D = model.closed(np.asarray(c, dtype=float))
+    lam = np.linalg.eigvals(A)
+    if not np.all(lam.real < 0):
+        A, B, C, _ = minimal_part(A, B, C)
+        lam = np.linalg.eigvals(A)
     if not np.all(lam.real < 0):
         worst = lam[np.argmax(lam.real)]
         raise NumericalError(f"the vehicle with dampers {np.round(c, 3).tolist()} N s/m has "
                              f"an undamped or unstable mode (eigenvalue {worst:.4g}): no "
                              "stationary RMS")
+    return A, B, C, D
 
 
 def _road_states(model, road, tracks):
@@ -224,9 +246,8 @@ def rms(model, c, road, tracks="correlated"):
     """
     check_road(road)
     c = np.asarray(c, dtype=float)
-    _check_stable(model, c)
+    A, B, C, D = stationary_closed(model, c)
     v = model.vehicle
-    A, B, C, D = model.closed(c)
     Ar, Br, Cr = _road_states(model, road, tracks)
     n, nr, nc = A.shape[0], Ar.shape[0], len(v.corners)
     weighted = weighted_outputs(model)

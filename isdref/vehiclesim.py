@@ -28,10 +28,10 @@ import math
 from dataclasses import dataclass, field
 
 import mujoco
-import numba
 import numpy as np
 from mujoco import rollout
 
+from ._jit import njit
 from . import controllers, guards, iso2631, mjengine, vehiclelinear, vehiclemjcf
 from .errors import IsdrefError, NumericalError
 from .vehicle import TRACKS, VehicleModel, build, bump, delay_samples, track_paths
@@ -149,7 +149,7 @@ def road_paths(model, rd, n_steps, dt, seed, tracks="correlated", kind="random",
                        v.mean_track, pre)
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _interp(paths, track, u):
     """The path of `track` at fractional sample index u (linear between samples)."""
     p = paths[track]
@@ -157,7 +157,7 @@ def _interp(paths, track, u):
     return p[k] + (u - k) * (p[k + 1] - p[k])
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _dot(M, i, r, x, o=0):
     """sum_j M[i, r, o + j] x[j]."""
     s = 0.0
@@ -166,7 +166,7 @@ def _dot(M, i, r, x, o=0):
     return s
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def corner_commands(Cm, Dm, x, zr, c_last, law, cp, lagged, c_out, v_out):
     """Every corner's damping command (N s/m) from the state x and the corner inputs zr
     (module docstring); writes c_out and the relative velocities v_out (m/s)."""
@@ -187,7 +187,7 @@ def corner_commands(Cm, Dm, x, zr, c_last, law, cp, lagged, c_out, v_out):
                                        _dot(Cm, i, 5, x), f0, slope, acc)
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _rk4(A, B, Cm, Dm, paths, track, shift, dt, n_steps, law, cp, lagged, per_step, x0,
          c0, rec_x, rec_z, rec_c):
     """RK4 of x' = A x + B [z_r; u], u_i = c_i v_i, the corner laws at every stage;
@@ -341,7 +341,7 @@ def _work(su, vlay, paths, n_steps):
     return work
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _control(w, qpos, qvel, ctrl, t):
     """One control-callback call: every corner's road at time t (its own delay), then the
     corner laws; ctrl = [z_r, c] per corner. Records [x, z_r, c] at each step's first

@@ -406,7 +406,7 @@ def test_summary_fields():
     road = Road(grade="B", speed=15.0)
     res = linear.summary("S0", {}, None, road)
     car = quartercar.build("S0")
-    assert set(res) == {"structure", "expression", "J1", "J2", "J3", "stable",
+    assert set(res) == {"structure", "expression", "vehicle", "J1", "J2", "J3", "stable",
                         "min_damping_ratio", "min_damping_freq_hz", "stationary",
                         "hidden_modes_hz", "damping", "controlled", "network",
                         "realization", "parameters", "road"}
@@ -416,6 +416,7 @@ def test_summary_fields():
             res["stationary"], res["hidden_modes_hz"]) == (
         m.stable, m.min_damping_ratio, m.min_damping_freq_hz, m.stationary, m.hidden_hz)
     assert res["structure"] == "S0" and res["expression"] == "k1 | c"
+    assert res["vehicle"] == "wang2024"
     assert res["damping"] == 1000.0 and res["controlled"] == "c"
     assert res["network"] == "k1"                          # the strut without c
     assert res["realization"] == {"dynamic": 0, "first_order": 0, "static": 0, "free": 0}

@@ -40,6 +40,8 @@ def test_wheel_installs_and_runs_without_the_source_tree(tmp_path):
     assert str(env_dir) in where and str(ROOT) not in where
     s0 = json.loads(isdref("linear", "S0", "--json"))
     assert abs(s0["J1"] - 1.8692328522976) < 1e-9
-    series = json.loads(isdref("linear", "--network", "k | (c + b)", "--json"))
+    series = json.loads(isdref("linear", "--network", "k | (c + b)", "--vehicle",
+                               "smith_wang2004", "--json"))
     assert series["parameters"]["ms"] == 250.0 and series["J1"] > 0       # the registry's values
+    assert series["vehicle"] == "smith_wang2004"
     assert "<mujoco" in isdref("mjcf", "S4")

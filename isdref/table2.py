@@ -36,7 +36,7 @@ def _cell(paper_value, samples):
     verdict = ("within band" if within else
                f"outside band: paper {100 * gap:+.1f} % vs mean ({z:+.1f} sd of a single run)")
     return {"mean": mean, "band": [lo, hi], "sd": sd, "gap_rel": gap, "within": within,
-            "verdict": verdict}
+            "verdict": verdict, "samples": samples.tolist()}
 
 
 def _network_off(name):
@@ -63,7 +63,8 @@ def evaluate(seeds=20, duration=100.0, dt=1e-3, road=None, ablations=True):
     -------
     dict
         Keys ``S0`` ... ``S4`` (each with ``paper``, ``computed``, ``band``,
-        ``verdict``, ``cells``), and ``analysis`` (S0 exact RMS, changes vs S0,
+        ``verdict``, ``cells``: per quantity the mean, band, sd, gap, verdict and the
+        per-seed values ``samples``), and ``analysis`` (S0 exact RMS, changes vs S0,
         ablations, J3 vs the printed 1216.7 N, findings for C1-C3).
     """
     road = road or Road()

@@ -59,6 +59,7 @@ _START_FRACTION = 0.1          # stage-1 start: every element of T at 1/10 of it
 _PRESENT = 1e-2                # random starts: elements of T in their upper two decades
 _REMOVED = design.MIN_FRACTION  # inherited starts: the removed element at its lower bound
 _TABLE = "isdref_topology"
+SCHEDULER_TIMEOUT_S = 5.0       # connecting to a user's Dask scheduler gives up after this
 
 
 @dataclass(frozen=True)
@@ -581,7 +582,7 @@ def client(scheduler=None, workers=None):
     Raises
     ------
     IsdrefError
-        When the scheduler cannot be reached within 5 s.
+        When the scheduler cannot be reached within :data:`SCHEDULER_TIMEOUT_S`.
     """
     if scheduler == "serial":
         yield None
@@ -596,7 +597,7 @@ def client(scheduler=None, workers=None):
             yield c
         return
     try:
-        c = Client(scheduler, timeout="5s")
+        c = Client(scheduler, timeout=f"{SCHEDULER_TIMEOUT_S:g}s")
     except (OSError, TimeoutError, ValueError) as exc:
         raise IsdrefError(f"cannot reach the Dask scheduler at {scheduler!r}: {exc}") from None
     try:

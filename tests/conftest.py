@@ -9,3 +9,11 @@ STRUCTURE_NAMES = ("S0", "S1", "S2", "S3", "S4")
 def rng():
     """A fixed-seed generator, so every test is reproducible."""
     return np.random.default_rng(20240108)
+
+
+@pytest.fixture(scope="session")
+def table2_result():
+    """Table 2 re-evaluated at 8 seeds x 50 s with its ablations (the golden file's
+    settings), computed once per session for every test that reads it."""
+    from isdref import table2
+    return table2.evaluate(seeds=8, duration=50.0)

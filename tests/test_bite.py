@@ -15,19 +15,25 @@ GOLDEN = Path(__file__).resolve().parents[1] / "validation" / "golden" / "table2
 
 
 @pytest.fixture(scope="module")
-def t2():
-    return table2.evaluate(seeds=8, duration=50.0, ablations=False)
+def t2(table2_result):
+    return table2_result
 
 
 def test_table2_bands_are_the_5_95_percentiles_of_single_runs(t2):
-    # bug: bands from the 10-90 % percentiles. Oracle: the per-seed RMS of the same runs,
-    # drawn here through the engine, and the golden file's stored bands.
+    # bug: bands from the 10-90 % percentiles. Oracle: the per-seed RMS of the runs,
+    # checked against the engine for two seeds (a run's numbers do not depend on the
+    # batch around it, bit for bit), percentiles taken here; and the golden file's bands.
     golden = json.loads(GOLDEN.read_text())
-    for name in table2.STRUCTURES:
+    for name in ("S0", "S4"):
         law = "passive" if name == "S0" else "pdd"
-        J = engine.simulate(name, None, law, range(8), 50.0).J[0]
+        J = engine.simulate(name, None, law, [3, 6], 50.0).J[0]
         for i, k in enumerate(("J1", "J2", "J3")):
-            lo, hi = np.percentile(J[:, i], [5, 95])
+            assert [t2[name]["cells"][k]["samples"][s] for s in (3, 6)] == J[:, i].tolist()
+    for name in table2.STRUCTURES:
+        for k in ("J1", "J2", "J3"):
+            samples = t2[name]["cells"][k]["samples"]
+            assert len(samples) == 8
+            lo, hi = np.percentile(samples, [5, 95])
             assert t2[name]["band"][k] == pytest.approx([lo, hi], rel=1e-12)
             assert t2[name]["band"][k] == pytest.approx(golden[name]["band"][k], rel=1e-9)
 

@@ -50,10 +50,11 @@ def test_report_refuses_a_repository_and_the_current_folder(tmp_path):
     subprocess.run(["git", "init", "-q", str(repo)], check=True)
     (repo / "source.py").write_text("precious = 1\n")
     for target in (".", str(repo)):
-        t = time.monotonic()
         out = cli("report", "--out", target, cwd=repo)
         assert _refused(out, "refusing"), out.stderr
-        assert time.monotonic() - t < 30                       # refused before any work
+        # refused before any work: no build folder, lock or report left beside the source
+        assert sorted(p.name for p in repo.iterdir()) == [".git", "source.py"]
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["repo"]
     assert (repo / "source.py").read_text() == "precious = 1\n" and (repo / ".git").is_dir()
 
 
@@ -147,9 +148,10 @@ def test_modes_follow_umask(tmp_path):
 def test_sigterm_cleans_up(tmp_path):
     proc = subprocess.Popen(ISDREF + ["report", "--out", str(tmp_path / "rep")],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 60
+    # the point of interest is a build under way: wait for its folder (a hang is caught
+    # by the per-test timeout, not by a clock here)
     while not any(p.name.startswith(".rep.build-") for p in tmp_path.iterdir()):
-        assert time.monotonic() < deadline and proc.poll() is None
+        assert proc.poll() is None, proc.stderr.read()
         time.sleep(0.05)
     time.sleep(0.5)
     proc.send_signal(signal.SIGTERM)

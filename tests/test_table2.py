@@ -14,8 +14,8 @@ GOLDEN = Path(__file__).resolve().parents[1] / "validation" / "golden" / "table2
 
 
 @pytest.fixture(scope="module")
-def result():
-    return table2.evaluate(seeds=8, duration=50.0)
+def result(table2_result):
+    return table2_result
 
 
 @pytest.fixture(scope="module")

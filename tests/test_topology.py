@@ -7,12 +7,12 @@ import signal
 import sqlite3
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
 
 from isdref import cli, networks, optimize, paper, topology
+from isdref.errors import IsdrefError
 from isdref.road import Road
 
 SMALL = topology.Settings(max_elements=2, starts=2)
@@ -142,24 +142,54 @@ def test_dask_localcluster_equals_serial_bit_for_bit(serial):
     assert _timeless(res) == _timeless(serial)
 
 
-def test_store_resumes_after_a_kill(tmp_path, serial):
+_KILLED_AT_ROW = ("import os, signal, sys\n"
+                  "from isdref import topology\n"
+                  "from isdref.cli import main\n"
+                  "put, n = topology.Store.put, []\n"
+                  "def put_then_die(self, *args):\n"
+                  "    put(self, *args)\n"
+                  "    n.append(1)\n"
+                  "    if len(n) == int(os.environ['KILL_AT_ROW']):\n"
+                  "        os.kill(os.getpid(), signal.SIGKILL)\n"
+                  "topology.Store.put = put_then_die\n"
+                  "sys.exit(main())\n")
+
+
+@pytest.mark.parametrize("kill_at", [1, 2, 4])
+def test_store_resumes_after_a_kill(tmp_path, serial, kill_at):
+    # kill -9 at a deterministic point: the process kills itself right after the store
+    # committed its kill_at-th row, so the verdict does not depend on the machine's speed
     store = tmp_path / "search.sqlite"
-    cmd = [sys.executable, "-c", "import sys; from isdref.cli import main; sys.exit(main())",
-           "topology", "--max-elements", "2", "--starts", "2", "--scheduler", "serial",
-           "--store", str(store), "--json"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    deadline = time.time() + 120
-    while time.time() < deadline and _rows(store) < 2 and proc.poll() is None:
-        time.sleep(0.05)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
-    done_before = _rows(store)
-    assert 2 <= done_before < 5, "the kill should land mid-run"
-    out = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    args = ["topology", "--max-elements", "2", "--starts", "2", "--scheduler", "serial",
+            "--store", str(store), "--json"]
+    proc = subprocess.run([sys.executable, "-c", _KILLED_AT_ROW, *args], capture_output=True,
+                          text=True, env=dict(os.environ, KILL_AT_ROW=str(kill_at)))
+    assert proc.returncode == -signal.SIGKILL, proc.stderr
+    assert _rows(store) == kill_at
+    out = subprocess.run([sys.executable, "-m", "isdref.cli", *args], capture_output=True,
+                         text=True)
     assert out.returncode == 0, out.stderr
     res = json.loads(out.stdout)
-    assert res["resumed"]["linear"] == done_before
+    assert res["resumed"]["linear"] == kill_at
     assert _timeless(res) == json.loads(json.dumps(_timeless(serial)))
+
+
+def test_an_unreachable_scheduler_fails_within_the_connect_timeout(monkeypatch):
+    # fails fast by the project's own setting, not by a wall clock: the client is asked
+    # to give up after SCHEDULER_TIMEOUT_S, and its failure is one IsdrefError
+    import distributed
+    asked = {}
+
+    def client(address, timeout=None):
+        asked.update(address=address, timeout=timeout)
+        raise OSError("Timed out trying to connect")
+
+    monkeypatch.setattr(distributed, "Client", client)
+    with pytest.raises(IsdrefError, match="cannot reach the Dask scheduler"):
+        with topology.client("tcp://127.0.0.1:9"):
+            pass
+    assert asked == {"address": "tcp://127.0.0.1:9", "timeout": "5s"}
+    assert 0 < topology.SCHEDULER_TIMEOUT_S <= 10
 
 
 def _rows(path):
@@ -187,13 +217,11 @@ def test_store_refuses_a_file_it_did_not_write(tmp_path, capsys):
     (["--scheduler", "tcp://127.0.0.1:9"], "cannot reach the Dask scheduler"),
     (["--max-inerters", "-1"], "must be >= 0"),
 ])
-def test_bad_options_give_one_line_and_exit_2_quickly(argv, message):
-    t = time.perf_counter()
+def test_bad_options_give_one_line_and_exit_2(argv, message):
     out = subprocess.run([sys.executable, "-c",
                           "import sys; from isdref.cli import main; sys.exit(main())",
                           "topology", "--max-elements", "1", *argv],
-                         capture_output=True, text=True, timeout=60)
-    assert time.perf_counter() - t < 10
+                         capture_output=True, text=True)
     assert out.returncode == 2 and message in out.stderr
     assert len(out.stderr.strip().splitlines()) == 1 and "Traceback" not in out.stderr
 

@@ -5,12 +5,19 @@ the session: isdref's compiled kernels and numba's cache (``ISDREF_CACHE_DIR``,
 ``NUMBA_CACHE_DIR``), matplotlib's (``MPLCONFIGDIR``), Dask's scratch space
 (``DASK_TEMPORARY_DIRECTORY``) and anything else under ``XDG_CACHE_HOME``. A run then
 gives the same verdict whatever an earlier run, another checkout or an edit left behind,
-and subprocesses inherit the same folders. Developers who want warm caches between
+and subprocesses inherit the same folders. Hypothesis draws the same cases every run
+(a derandomized profile). Developers who want warm caches between
 local runs set ``ISDREF_TEST_CACHE=keep`` (the user's own caches are then used).
 """
 import os
 import shutil
 import tempfile
+
+from hypothesis import settings
+
+# property-based tests draw the same cases on every run: a verdict never depends on luck
+settings.register_profile("isdref", derandomize=True)
+settings.load_profile("isdref")
 
 _KEEP = os.environ.get("ISDREF_TEST_CACHE") == "keep"
 _ROOT = None if _KEEP else tempfile.mkdtemp(prefix="isdref-test-cache-")

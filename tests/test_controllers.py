@@ -9,12 +9,15 @@ from isdref import controllers as K
 from isdref import quartercar
 from isdref.errors import IsdrefError
 
-finite = st.floats(-1e4, 1e4, allow_nan=False)
+# no subnormal numbers: a force or damping of 5e-324 is no physics, and their round-off
+# (1.5e-323 vs 1e-323) is not the law's
+finite = st.floats(-1e4, 1e4, allow_nan=False, allow_subnormal=False)
 
 
 @settings(max_examples=2000, deadline=None)
 @given(x=st.floats(-0.1, 0.1), v=st.floats(-2, 2).filter(lambda v: abs(v) > 1e-6),
-       f0=finite, slope=st.floats(0.5, 1.0), cmin=st.floats(0, 1e4), width=st.floats(0, 1e4))
+       f0=finite, slope=st.floats(0.5, 1.0), cmin=st.floats(0, 1e4, allow_subnormal=False),
+       width=st.floats(0, 1e4, allow_subnormal=False))
 def test_clip_form_equals_case_form(x, v, f0, slope, cmin, width):
     # W_d(c) = v f0 + c v^2 slope grows with c, so eq. 12's cases are a clip of the
     # root -f0/(v slope); the two computations round differently only at a tie,

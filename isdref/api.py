@@ -147,10 +147,48 @@ def layout(name_or_expression: str, controlled: str | None = None) -> Layout:
     return registry.lookup(name_or_expression, controlled)
 
 
+def _checked_layout(layout):
+    if not isinstance(layout, (str, Layout)):
+        raise IsdrefError(f"layout must be a registry name, a network expression or a Layout, "
+                          f"got {type(layout).__name__} {layout!r}")
+    return layout
+
+
+def _checked_road(road):
+    if road is None:
+        return Road()
+    if not isinstance(road, Road):
+        raise IsdrefError(f"road must be an isdref.Road (e.g. Road(kind='filtered')), got "
+                          f"{road!r}")
+    return road
+
+
+def _checked_values(values):
+    if values is None:
+        return {}
+    if not isinstance(values, dict):
+        raise IsdrefError(f"values must be a dict {{name: value in SI units}}, got {values!r}")
+    return values
+
+
+def _checked_seeds(seeds):
+    try:
+        seeds = list(seeds)
+    except TypeError:
+        raise IsdrefError(f"seeds must be a sequence of whole numbers >= 0, got {seeds!r}") \
+            from None
+    bad = [s for s in seeds if isinstance(s, (bool, np.bool_))
+           or not isinstance(s, (int, np.integer)) or s < 0]
+    if bad or not seeds:
+        raise IsdrefError(f"seeds must be a non-empty sequence of whole numbers >= 0, got "
+                          f"{bad[0] if bad else seeds!r}")
+    return [int(s) for s in seeds]
+
+
 def quarter_car(layout: str | Layout, values: dict | None = None,
                 vehicle: str | None = None) -> quartercar.QuarterCar:
     """The realized quarter car of a strut (:func:`isdref.quartercar.build`)."""
-    return quartercar.build(layout, values, vehicle)
+    return quartercar.build(_checked_layout(layout), _checked_values(values), vehicle)
 
 
 def linear_rms(layout: str | Layout, values: dict | None = None, road: Road | None = None,
@@ -172,7 +210,8 @@ def linear_rms(layout: str | Layout, values: dict | None = None, road: Road | No
     -------
     LinearResult
     """
-    res = linear.summary(layout, values or {}, damping, road or Road(), vehicle)
+    res = linear.summary(_checked_layout(layout), _checked_values(values), damping,
+                         _checked_road(road), vehicle)
     return LinearResult(res["structure"], res["expression"], res["vehicle"], res["J1"],
                         res["J2"], res["J3"],
                         res["stable"], res["stationary"], res["min_damping_ratio"],
@@ -214,10 +253,11 @@ def simulate(layout: str | Layout, values: dict | None = None, law: str | None =
     ('pdd', (2, 3))
     """
     from . import mjengine
-    lay = quartercar.resolve(layout)
+    lay = quartercar.resolve(_checked_layout(layout))
     law = law or lay.law
-    road = road or Road()
-    seeds = [int(s) for s in seeds]
+    road = _checked_road(road)
+    seeds = _checked_seeds(seeds)
+    values = _checked_values(values)
     if engine_name == "mujoco":
         res = mjengine.simulate(lay, values, law, seeds, duration, dt, road, warmup,
                                 vehicle=vehicle, **options)

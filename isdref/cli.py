@@ -60,6 +60,10 @@ def _number(text, kind=float, low=0.0, strict=False):
     return v
 
 
+def _finite(text):
+    return _number(text, low=-math.inf)
+
+
 def _finite_nonneg(text):
     return _number(text)
 
@@ -321,16 +325,32 @@ def _cmd_vehicle(args):
         _print_vehicle(out)
 
 
+_BUMP_START_S = 1.0                  # the bump's front edge reaches the front wheels here
+
+
 def _vehicle_bump(model, law, road, args, options):
     """One run over a half-cosine bump (negative height: a pothole) under both tracks."""
     from . import vehiclesim
+    passage = _BUMP_START_S + (model.vehicle.wheelbase + args.bump_length) / road.speed
+    if not args.duration > _BUMP_START_S + args.bump_length / road.speed:
+        raise IsdrefError(f"--duration {args.duration:g} s ends before the bump has passed the "
+                          f"front wheels (it starts at {_BUMP_START_S:g} s and lasts "
+                          f"{args.bump_length / road.speed:.3g} s at {road.speed:g} m/s; the "
+                          f"rear wheels leave it at {passage:.3g} s)")
+    if not args.warmup < _BUMP_START_S:
+        raise IsdrefError(f"--warmup {args.warmup:g} s would leave out the bump, which starts "
+                          f"at {_BUMP_START_S:g} s")
+    if not args.bump_length / road.speed >= 2 * args.dt:
+        raise IsdrefError(f"the bump lasts {args.bump_length / road.speed:.3g} s at "
+                          f"{road.speed:g} m/s, less than two steps of {args.dt:g} s: make it "
+                          "longer or the step smaller")
     su = vehiclesim.setup(model, law, road.speed, args.dt, **options)
     n = int(round(args.duration / args.dt))
     paths = vehiclesim.road_paths(model, road, n, args.dt, 0, kind="bump", height=args.bump,
-                                  length=args.bump_length)
+                                  length=args.bump_length, start=_BUMP_START_S)
     run = (vehiclesim.MujocoVehicle(su).run(paths) if args.engine == "mujoco"
            else vehiclesim.simulate(su, paths))
-    m = vehiclesim.metrics(run, 0.0)
+    m = vehiclesim.metrics(run, args.warmup)
     y = run.outputs()
     names = model.output_names()
     peak = {k: float(np.max(np.abs(y[i]))) for i, k in enumerate(names)}
@@ -501,6 +521,11 @@ def _optimize_h2(args, layout):
                              seed=args.seed)
     out = {"objective": "h2", "minimize": res.objective, "expression": layout.expression,
            **res.to_dict(), "road": _road(args).to_dict()}
+    if not res.stationary:
+        from .linear import STATIONARY_DAMPING
+        _warn([f"the optimum's least-damped mode has a damping ratio of "
+               f"{res.min_damping_ratio:.2g} < {STATIONARY_DAMPING:g}: its RMS is the exact "
+               "stationary value, but no finite simulation approaches it"])
     if args.json:
         print(strictjson.dumps(out))
         return
@@ -509,7 +534,8 @@ def _optimize_h2(args, layout):
           f"{res.starts} starts)")
     print("  " + ", ".join(f"{k} = {res.params[k]:.6g}" for k in res.free))
     print(f"  J1 {res.J1:.6g} m/s^2, J2 {res.J2:.6g} m, J3 {res.J3:.6g} N; feasible: "
-          f"{res.feasible}; active: {', '.join(res.active_constraints) or 'none'}")
+          f"{res.feasible}; active: {', '.join(res.active_constraints) or 'none'}; "
+          f"stationary: {res.stationary}")
 
 
 def _print_optimize(res):
@@ -633,7 +659,7 @@ def make_parser():
     seeds = p.add_mutually_exclusive_group()
     seeds.add_argument("--seed", type=_seed, default=0, help="road seed (0)")
     seeds.add_argument("--seeds", type=_positive_int, metavar="N", help="run seeds 0..N-1")
-    p.add_argument("--bump", type=float, metavar="H",
+    p.add_argument("--bump", type=_finite, metavar="H",
                    help="instead of a random road: a half-cosine bump of height H m under "
                         "both tracks 1 s into the run (negative: a pothole)")
     p.add_argument("--bump-length", type=_positive, default=5.0, metavar="L",
@@ -767,6 +793,10 @@ def main(argv=None):
     except BrokenPipeError:                  # the reader (e.g. head) went away: stop quietly
         sys.stderr.close()
         return 0
+    except OSError as exc:                   # a full disk, a vanished folder: one line
+        where = f" ({exc.filename})" if exc.filename else ""
+        print(f"isdref: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        return IsdrefError.exit_code
     except KeyboardInterrupt:
         print("isdref: interrupted", file=sys.stderr)
         return 130

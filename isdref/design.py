@@ -60,6 +60,14 @@ class DesignResult:
         The best start's optimizer reported convergence, or its projected gradient
         (objective scaled to 1, log coordinates scaled to [0, 1]) is below 1e-6.
     message : str
+    limits : dict
+        The constraints' bounds.
+    stationary : bool
+        The optimum's least-damped mode has a damping ratio of at least
+        :data:`isdref.linear.STATIONARY_DAMPING`: the exact RMS is one a finite run
+        approaches (False: it is the exact value of a car that rings for ever).
+    min_damping_ratio : float
+        Of the modes that reach the outputs, at the optimum.
     """
 
     params: dict
@@ -76,6 +84,8 @@ class DesignResult:
     converged: bool
     message: str = ""
     limits: dict = field(default_factory=dict)
+    stationary: bool = True
+    min_damping_ratio: float = math.nan
 
     def to_dict(self):
         """Plain data (JSON-serializable)."""
@@ -106,12 +116,16 @@ class _Objective:
     def __init__(self, car, free, road):
         self.car, self.free, self.road = car, list(free), road
         self.n_evals = 0
+        # the noise enters as B / 2^e (exact in binary floating point, RMS scaled back):
+        # no road intensity overflows a solve (as linear.stationary_rms)
+        self.e = linear.power_of_two(road.gain)
 
     def _system(self, theta):
         changes = dict(zip(self.free, theta))
         c = changes.pop(self.car.layout.controlled, self.car.c)   # a direct damper: u = c v
         car = self.car.perturbed(changes) if changes else self.car
-        return linear.noise_system(car, c, self.road, check=False)
+        A, B, C = linear.noise_system(car, c, self.road, check=False)
+        return A, B * 2.0 ** -self.e, C
 
     def value(self, theta):
         """J (3,) at theta and the state its gradient needs.
@@ -134,11 +148,12 @@ class _Objective:
         var = np.einsum("ij,jk,ik->i", C, P, C)
         if not (residual < linear.LYAP_RESIDUAL and np.all(var > 0)):
             raise NumericalError("ill-conditioned design point")
-        return np.sqrt(var), (A, C, P)
+        return np.ldexp(np.sqrt(var), self.e), (A, C, P)
 
     def gradient(self, theta, J, state, wanted=(0, 1, 2)):
         """dJ/dtheta (3, n_free) at theta (rows only for `wanted`; the others 0)."""
         A, C, P = state
+        J = np.ldexp(J, -self.e)                      # in the scaled units of P
         Ls = {i: _lyapunov(A.T, np.outer(C[i], C[i])) for i in wanted}
         grads = np.zeros((3, len(theta)))
         for k in range(len(theta)):
@@ -151,7 +166,7 @@ class _Objective:
                 d_var = (2 * np.sum(Ls[i] * (dA @ P)) + np.sum(Ls[i] * dQ)
                          + 2 * dC[i] @ P @ C[i])
                 grads[i, k] = d_var / (2 * J[i])
-        return grads
+        return np.ldexp(grads, self.e)
 
     def evaluate(self, theta, wanted=(0, 1, 2)):
         """J (3,) and dJ/dtheta (3, n_free) at theta (gradient rows only for `wanted`)."""
@@ -268,6 +283,12 @@ def optimize_h2(layout, free, bounds=None, minimize_what="J1", values=None, road
     if not isinstance(constraints, dict) and constraints not in CONSTRAINTS:
         raise IsdrefError(f"--constraints must be one of {', '.join(CONSTRAINTS)}")
     lower, upper = _bounds(lay, free, bounds or {})
+    x0 = np.array([car0.params[n] for n in free])
+    if np.any(x0 < lower):
+        # a free element given 0 (or below its bounds) is absent from the realized network,
+        # and every design step would perturb that absent element: start from its bounds
+        car0 = quartercar.build(lay, {**(values or {}), **dict(zip(free, np.clip(
+            x0, lower, upper).tolist()))}, vehicle)
     i_obj = OBJECTIVES.index(minimize_what)
     limits = dict(constraints) if isinstance(constraints, dict) else (
         _limits() if constraints == "paper" else {})
@@ -356,9 +377,12 @@ def optimize_h2(layout, free, bounds=None, minimize_what="J1", values=None, road
               if J[OBJECTIVES.index(n)] >= (1 - 1e-3) * lim]
     feasible = all(J[OBJECTIVES.index(n)] <= lim * (1 + FEASIBLE_RTOL)
                    for n, lim in limits.items())
+    best = quartercar.build(car0.layout, params, car0.vehicle)
+    m = linear.modes(best, best.c)
     return DesignResult(params, float(J[0]), float(J[1]), float(J[2]), feasible, active,
                         minimize_what, free, starts + len(usable), obj.n_evals,
-                        time.perf_counter() - t, converged, str(r.message), limits)
+                        time.perf_counter() - t, converged, str(r.message), limits,
+                        m.stationary, m.min_damping_ratio)
 
 
 def _check_free(lay, free):

@@ -581,7 +581,7 @@ def summarize(result, index=0):
     }
     out["growth"] = float(result.growth[index].mean())
     out["warnings"] = list(result.warnings)
-    if out["growth"] > GROWTH_FLAG:
+    if guards.exceeds(out["growth"], GROWTH_FLAG):
         out["warnings"].append(f"the RMS body acceleration of the run's second half is "
                                f"{out['growth']:.2f}x its first half's: the response is still "
                                "building up (a weakly damped mode), so the RMS depends on the "

@@ -30,6 +30,8 @@ from .networks import Element, Parallel, Series, describe
 
 KIND_OF = {"k": "spring", "c": "damper", "b": "inerter"}
 RESERVED = ("ms", "mu", "kt", "cmin", "cmax")
+MAX_DEPTH = 50          # parentheses nested deeper than this are refused (every walk of a
+                        # network recurses over its depth)
 _TOKEN = re.compile(r"\s*(?:(?P<name>[A-Za-z_][A-Za-z0-9_]*)|(?P<op>[+|()])|(?P<bad>\S))")
 
 
@@ -45,6 +47,7 @@ class _Parser:
         self.tokens.append(("end", "", len(text.rstrip())))
         self.i = 0
         self.names = {}
+        self.depth = 0
 
     def fail(self, pos, what):
         mark = self.text[:pos] + ">>" + self.text[pos:]
@@ -77,7 +80,11 @@ class _Parser:
         if kind == "name":
             return self.element(value, pos)
         if kind == "op" and value == "(":
+            self.depth += 1
+            if self.depth > MAX_DEPTH:
+                self.fail(pos, f"parentheses nested more than {MAX_DEPTH} deep")
             inner = self.network()
+            self.depth -= 1
             k, v, p = self.take()
             if (k, v) != ("op", ")"):
                 self.fail(p, "expected ')'" + (f", got {v!r}" if v else " before the end"))

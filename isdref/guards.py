@@ -19,6 +19,10 @@ Before any solve: a mass (inertance) matrix with a condition number above
 ``COND_LIMIT`` (1e12: fewer than 4 significant digits survive its inverse) and
 a model whose modes span more than ``SPREAD_LIMIT`` (1e9) in magnitude are
 refused, with the parameters that cause it.
+
+Every guard is written so that NaN fails it: :func:`exceeds` (``not (x <= limit)``)
+instead of ``x > limit``, which is false for NaN and would let a failed computation
+through as a number.
 """
 from __future__ import annotations
 
@@ -32,6 +36,17 @@ ACCURACY_REFUSE = 1e-2       # relative eigenvalue error of one RK4 step: refuse
 ACCURACY_WARN = 1e-4         # ... warn above
 COND_LIMIT = 1e12            # condition number of the mass matrix
 SPREAD_LIMIT = 1e9           # fastest / slowest nonzero mode magnitude
+
+
+def exceeds(value, limit):
+    """True unless every element of `value` is <= `limit`: NaN exceeds every limit.
+
+    Examples
+    --------
+    >>> exceeds(2.0, 1.0), exceeds(float("nan"), 1.0), exceeds([0.5, 1.0], 1.0)
+    (True, True, False)
+    """
+    return not bool(np.all(np.asarray(value) <= limit))
 
 
 def rk4_factor(z):
@@ -98,6 +113,10 @@ def check_rk4_step(dt, modes):
     labels = [label for label, lam in modes for _ in np.atleast_1d(lam)]
     lam = np.concatenate([np.atleast_1d(np.asarray(v, dtype=complex)) for _, v in modes]) \
         if modes else np.zeros(0, complex)
+    if not np.all(np.isfinite(lam)):
+        bad = labels[int(np.flatnonzero(~np.isfinite(lam))[0])]
+        raise NumericalError(f"the linearized model at {bad} has non-finite eigenvalues: no "
+                             "step size can be judged")
     keep = (np.abs(lam) >= 1e-12) & (lam.real <= 0)     # rigid or unstable modes: judged elsewhere
     if not keep.any():
         return []
@@ -116,10 +135,10 @@ def check_rk4_step(dt, modes):
               f"to 0.01 % for dt <= {b['warn']:.3g} s")
     if unstable:
         raise NumericalError(f"dt = {dt:g} s is beyond RK4's stability bound for {what}: {bounds}")
-    if err > ACCURACY_REFUSE:
+    if exceeds(err, ACCURACY_REFUSE):
         raise NumericalError(f"dt = {dt:g} s is beyond RK4's accuracy bound for {what}: one step "
                              f"misplaces its eigenvalue by {100 * err:.2g} %; {bounds}")
-    if err > ACCURACY_WARN:
+    if exceeds(err, ACCURACY_WARN):
         return [f"dt = {dt:g} s misplaces {what} by {100 * err:.2g} % per step ({bounds})"]
     return []
 
@@ -134,8 +153,10 @@ def check_mass_matrix(M, names=None):
     names : sequence of str, optional
         Coordinate names for the message.
     """
+    if not np.all(np.isfinite(M)):
+        raise NumericalError("the mass matrix is not finite: no inertance can be judged")
     cond = np.linalg.cond(M) if M.size else 1.0
-    if not np.isfinite(cond) or cond > COND_LIMIT:
+    if exceeds(cond, COND_LIMIT):
         diag = np.diag(M)
         parts = ", ".join(f"{n} {d:.3g} kg" for n, d in zip(names or range(len(diag)), diag))
         raise NumericalError(f"the mass matrix is ill-conditioned (condition number {cond:.3g} > "
@@ -157,7 +178,7 @@ def check_spread(lam, context=""):
     if not np.all(np.isfinite(mag)):
         raise NumericalError(f"{context}: the model's eigenvalues are not finite")
     mag = mag[mag > 0]
-    if mag.size and mag.max() / mag.min() > SPREAD_LIMIT:
+    if mag.size and exceeds(mag.max() / mag.min(), SPREAD_LIMIT):
         raise NumericalError(f"{context}: the modes span {mag.min():.3g} to {mag.max():.3g} rad/s "
                              f"(ratio {mag.max() / mag.min():.2g} > {SPREAD_LIMIT:g}); no double-"
                              "precision solve resolves both ends")

@@ -286,6 +286,9 @@ def inspect(path, tol=1e-8):
         causes.append("custom numeric pinion_radius is missing: the flywheels' inertance "
                       "b = I / r^2 cannot be reconstructed")
     vehicle = _text(model, "isdref_vehicle") or lay.vehicle
+    if vehicle not in registry.vehicles():
+        causes.append(f"declares vehicle {vehicle!r}, which isdref does not know (known: "
+                      f"{', '.join(registry.vehicles())})")
     defaults = {**registry.vehicle(vehicle if vehicle in registry.vehicles() else lay.vehicle),
                 **lay.defaults}
     declared_values = {k: (v if v is not None else rec.get(k, defaults.get(k, 0.0)))
@@ -301,20 +304,26 @@ def inspect(path, tol=1e-8):
                "matches_table2": defaults.get(k) is not None and _close(got, defaults[k])}
         out["comparison"].append(row)
         if infile[k] is not None and not row["matches_file"]:
-            causes.append(f"parameter {k}: the elements give {got:.6g}, the file declares "
-                          f"{infile[k]:.6g}")
+            causes.append(f"parameter {k}: the elements give {got:.12g}, the file declares "
+                          f"{infile[k]:.12g}")
     out["parasitic"] = {f["element"]: f.get("b") for f in flywheels if f["parasitic"]}
     causes += _element_differences(model, lay, declared_values)
     values = {k: (rec.get(k, declared_values[k]) if k not in fixed else declared_values[k])
               for k in names}
-    try:
-        err = _fr_error(model, lay, values, out["parasitic"])
-    except IsdrefError as exc:
-        causes.append(f"no linear reference for the reconstructed parameters: {exc}")
-        err = None
-    if err is not None and not err <= tol:
-        causes.append(f"frequency response differs from the linear reference of "
-                      f"{lay.expression!r} by {err:.3g} (relative, 0.1-30 Hz; tolerance {tol:g})")
+    err, modes = None, []
+    for c in _settings(lay, values):
+        try:
+            e, lam = _fr_error(model, lay, values, out["parasitic"], c)
+        except IsdrefError as exc:
+            causes.append(f"no linear reference for the reconstructed parameters: {exc}")
+            break
+        err = e if err is None else max(err, e)
+        modes.append((f"c = {c:g} N s/m", lam))
+        if not e <= tol:
+            causes.append(f"with the damper at {c:g} N s/m the frequency response differs from "
+                          f"the linear reference of {lay.expression!r} by {e:.3g} (relative, "
+                          f"0.1-30 Hz; tolerance {tol:g})")
+    causes += _step_causes(model, modes)
     out.update(structure=label if label not in (None, "custom") else lay.expression,
                network=lay.expression, freq_response_error=err, causes=causes,
                implements=not causes)
@@ -358,6 +367,14 @@ def _element_differences(model, lay, values):
                 if not _same(a, b):
                     causes.append(f"{kind} {n!r}: {label} is {_show(a)}, the declared {structure} "
                                   f"model has {_show(b)}")
+    for name in sorted(n for n in dir(model.opt) if not n.startswith("_")):
+        a, b = getattr(model.opt, name), getattr(expected.opt, name)
+        if name in _OPTIONS_NOT_COMPARED or callable(a):
+            continue
+        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+        if not _same(a, b):
+            causes.append(f"option {name} is {_show(a)}, the declared {structure} model has "
+                          f"{_show(b)}")
     colliding = [model.geom(i).name or str(i) for i in range(model.ngeom)
                  if model.geom_contype[i] or model.geom_conaffinity[i]]
     if colliding:
@@ -393,7 +410,7 @@ def _show(a):
     if isinstance(a, str):
         return repr(a)
     a = np.atleast_1d(a)
-    return str(a.tolist()) if a.size > 1 else f"{float(a[0]):.6g}"
+    return str(a.tolist()) if a.size > 1 else f"{float(a[0]):.12g}"
 
 
 def _target(m, objtype, objid):
@@ -426,41 +443,85 @@ _FIELDS = {
               ("armature", _jnt("dof_armature")), ("damping", _jnt("dof_damping")),
               ("friction loss", _jnt("dof_frictionloss")),
               ("stiffness", lambda m, i: m.jnt_stiffness[i]),
-              ("limited", lambda m, i: float(m.jnt_limited[i]))],
+              ("limited", lambda m, i: float(m.jnt_limited[i])),
+              ("range", lambda m, i: m.jnt_range[i]),
+              ("actuator force limited", lambda m, i: float(m.jnt_actfrclimited[i])),
+              ("actuator force range", lambda m, i: m.jnt_actfrcrange[i])],
     "tendon": [("stiffness", lambda m, i: m.tendon_stiffness[i]),
                ("damping", lambda m, i: m.tendon_damping[i]),
                ("friction loss", lambda m, i: m.tendon_frictionloss[i]),
                ("spring length", lambda m, i: m.tendon_lengthspring[i]),
                ("coefficients", lambda m, i: m.wrap_prm[m.tendon_adr[i]:m.tendon_adr[i]
-                                                         + m.tendon_num[i]])],
+                                                         + m.tendon_num[i]]),
+               ("limited", lambda m, i: float(m.tendon_limited[i])),
+               ("range", lambda m, i: m.tendon_range[i])],
     "actuator": [("transmission type", lambda m, i: float(m.actuator_trntype[i])),
                  ("target", lambda m, i: _target(m, _trn_obj(m.actuator_trntype[i]),
                                                  m.actuator_trnid[i, 0])),
                  ("gear", lambda m, i: m.actuator_gear[i]),
                  ("gain", lambda m, i: np.r_[m.actuator_gaintype[i], m.actuator_gainprm[i, :3]]),
                  ("bias", lambda m, i: np.r_[m.actuator_biastype[i], m.actuator_biasprm[i, :3]]),
-                 ("dynamics", lambda m, i: float(m.actuator_dyntype[i]))],
+                 ("dynamics", lambda m, i: np.r_[m.actuator_dyntype[i],
+                                                 m.actuator_dynprm[i, :3]]),
+                 ("control limited", lambda m, i: float(m.actuator_ctrllimited[i])),
+                 ("control range", lambda m, i: m.actuator_ctrlrange[i]),
+                 ("force limited", lambda m, i: float(m.actuator_forcelimited[i])),
+                 ("force range", lambda m, i: m.actuator_forcerange[i]),
+                 ("activation limited", lambda m, i: float(m.actuator_actlimited[i])),
+                 ("activation range", lambda m, i: m.actuator_actrange[i])],
     "sensor": [("type", lambda m, i: float(m.sensor_type[i])),
-               ("object", lambda m, i: _target(m, m.sensor_objtype[i], m.sensor_objid[i]))],
+               ("object", lambda m, i: _target(m, m.sensor_objtype[i], m.sensor_objid[i])),
+               ("cutoff", lambda m, i: m.sensor_cutoff[i]),
+               ("noise", lambda m, i: m.sensor_noise[i]),
+               ("dimension", lambda m, i: float(m.sensor_dim[i]))],
 }
+# options compared with the generated model's (the step is the file's own, judged by RK4's
+# accuracy bound instead; gravity has its own message)
+_OPTIONS_NOT_COMPARED = {"timestep", "gravity"}
 
 
-def _fr_error(model, lay, values, parasitic):
-    """Largest relative difference, 0.1-30 Hz, between the model's linearization and
-    the linear reference of layout `lay` with `values` and the model's parasitic
-    inertances (``{damper: b_p}``)."""
+def _settings(lay, values):
+    """The damper settings the declared law can use (N s/m): the fixed value, and cmin
+    and cmax for a semi-active layout (where a clamp of the file would show)."""
+    if not lay.controlled:
+        return [0.0]
+    return sorted({values[lay.controlled], values["cmin"], values["cmax"]})
+
+
+def _step_causes(model, modes):
+    """A cause when the file's time step is beyond RK4's stability or accuracy bound for
+    the model's modes (``[(label, eigenvalues)]``, one per damper setting; see
+    :mod:`isdref.guards`)."""
+    import mujoco
+
+    from . import guards
+    from .errors import NumericalError
+    if model.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4:
+        return []                                   # the option comparison names it
+    try:
+        guards.check_rk4_step(float(model.opt.timestep), modes)
+    except NumericalError as exc:
+        return [f"timestep {model.opt.timestep:g} s: {exc}"]
+    return []
+
+
+def _fr_error(model, lay, values, parasitic, c):
+    """Largest relative difference, 0.1-30 Hz, between the model's linearization with the
+    damper at `c` N s/m and the linear reference of layout `lay` with `values` and the
+    model's parasitic inertances (``{damper: b_p}``), and the linearization's
+    eigenvalues (1/s)."""
     from . import linear, mjcf, quartercar
     from .crosscheck import FREQS_HZ
     from .mjengine import control_callback, linearize_model
     ref_lay, ref_values = mjcf.with_parasitic(lay, values, parasitic)
     car = quartercar.build(ref_lay, ref_values)
     with control_callback(None):
-        A, B, C, D = linearize_model(model, car.c)
-    ref = linear.frequency_response(car, car.c, FREQS_HZ)
+        A, B, C, D = linearize_model(model, c)
+    ref = linear.frequency_response(car, c, FREQS_HZ)
     n = A.shape[0]
     H = np.array([C @ np.linalg.solve(2j * np.pi * f * np.eye(n) - A, B)[:, 0] + D[:, 0]
                   for f in FREQS_HZ]).T
-    return float(np.max(np.abs(H - ref) / np.abs(ref)))
+    return float(np.max(np.abs(H - ref) / np.abs(ref))), np.linalg.eigvals(A)
 
 
 def prepare_gl():

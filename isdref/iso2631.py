@@ -257,7 +257,7 @@ def _poles_residues(name: str) -> tuple[np.ndarray, np.ndarray]:
         raise AssertionError("the discretization needs relative degree >= 2")
     sep = np.abs(poles[:, None] - poles[None, :])
     np.fill_diagonal(sep, np.inf)
-    if np.min(sep) < 1e-6 * np.max(np.abs(poles)):
+    if not np.min(sep) >= 1e-6 * np.max(np.abs(poles)):
         raise AssertionError("repeated poles: partial fractions need simple poles")
     res = np.array([gain * np.prod(p - zeros) / np.prod(np.delete(p - poles, i))
                     for i, p in enumerate(poles)])

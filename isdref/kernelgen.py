@@ -139,11 +139,20 @@ def _source(key, pattern, law):
         "x_k1": ", ".join(f"x{i} + h * a{i}" for i in range(n)),
         "x_k2": ", ".join(f"x{i} + h * b{i}" for i in range(n)),
         "x_k3": ", ".join(f"x{i} + dt * e{i}" for i in range(n)),
+        "x": ", ".join(xs),
     }
+    xargs = ", ".join(xs)
+    if n > _MAX_STATE_ARGS:
+        # CPython compiles a call with more than 30 arguments as f(*args), which numba
+        # cannot inline: pass the state as one tuple, unpacked in _rhs (same arithmetic)
+        step = {k: f"({v},)" for k, v in step.items()}
+        xargs = "x"
+        lines.insert(0, f"    {', '.join(xs)}, = x")
     update = "\n".join(f"            x{i} += g * (a{i} + 2.0 * b{i} + 2.0 * e{i} + f{i})"
                        for i in range(n))
     text = _TEMPLATE.format(
-        key=key, law=int(law), fast="{" + ", ".join(repr(f) for f in sorted(_FAST)) + "}", values=", ".join(f"v[{k}, r]" for k in range(pattern["rows"])), xargs=", ".join(xs), rhs="\n".join(lines), x=", ".join(xs),
+        key=key, law=int(law), fast="{" + ", ".join(repr(f) for f in sorted(_FAST)) + "}", values=", ".join(f"v[{k}, r]" for k in range(pattern["rows"])), xargs=xargs,
+        rhs="\n".join(lines),
         load="\n".join(f"        x{i} = X[{i}, r]" for i in range(n)),
         store="\n".join(f"        X[{i}, r] = x{i}" for i in range(n)),
         k1=ks["a"], k2=ks["b"], k3=ks["e"], k4=ks["f"], i_cp=o["cp"], i_cp1=o["cp"] + 1,
@@ -185,12 +194,14 @@ def layout(A_nz, rB, rU, M_nz, n, i_acc):
 
 
 _LOADED = {}
+_MAX_STATE_ARGS = 20     # states passed one by one to _rhs up to this many (6 + n < 30)
 
 
 def kernel(pattern, law):
     """The compiled ``run_chunk`` for a pattern and a damping law (an index into
     :data:`isdref.controllers.LAWS`), generated, written and imported once."""
-    text = repr(({k: pattern[k] for k in ("A", "rB", "rU", "M", "n", "i_acc")}, int(law)))
+    text = repr(({k: pattern[k] for k in ("A", "rB", "rU", "M", "n", "i_acc")}, int(law),
+                 pattern["n"] > _MAX_STATE_ARGS))
     key = hashlib.sha256(text.encode()).hexdigest()[:16]
     if key not in _LOADED:
         folder = _jit.build_dir() / "kernels"

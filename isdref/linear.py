@@ -26,6 +26,7 @@ branches, which nothing excites and nothing sees).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import control
@@ -198,16 +199,31 @@ def stationary_rms(car, c, road):
     """
     context = _context(car, c, road)
     A, B, C, _ = _stationary_system(car, c, road)
-    Q = B @ B.T
+    # every RMS is linear in the noise gain (so in sqrt(Gq)): solve for B / 2^e and scale
+    # back by 2^e, exact in binary floating point, so that no road intensity overflows
+    e = power_of_two(B)
+    Bn = np.ldexp(B, -e)
+    Q = Bn @ Bn.T
     P = control.lyap(A, Q)
     residual = np.linalg.norm(A @ P + P @ A.T + Q) / (
         2 * np.linalg.norm(A) * np.linalg.norm(P) + np.linalg.norm(Q))
     var = np.einsum("ij,jk,ik->i", C, P, C)
     guards.check_finite(var, f"{context}: the stationary variance")
-    if residual > LYAP_RESIDUAL or np.any(var < -LYAP_RESIDUAL * np.abs(var).max()):
+    if guards.exceeds(residual, LYAP_RESIDUAL) or guards.exceeds(-var, LYAP_RESIDUAL
+                                                                  * np.abs(var).max()):
         raise NumericalError(f"{context}: the Lyapunov solution fails its check (relative "
-                             f"residual {residual:.2g}, variances {var.tolist()})")
-    return dict(zip(("J1", "J2", "J3"), np.sqrt(np.maximum(var, 0.0)).tolist()))
+                             f"residual {residual:.2g}, variances per (2^{e})^2 "
+                             f"{var.tolist()})")
+    rms = np.ldexp(np.sqrt(np.maximum(var, 0.0)), e)
+    guards.check_finite(rms, f"{context}: the stationary RMS")
+    return dict(zip(("J1", "J2", "J3"), rms.tolist()))
+
+
+def power_of_two(B):
+    """The exponent e with max |B| / 2^e in [0.5, 1) (0 for B = 0): scaling by 2^-e is
+    exact and keeps a covariance solve away from overflow and underflow."""
+    peak = float(np.max(np.abs(B))) if np.size(B) else 0.0
+    return int(np.frexp(peak)[1]) if peak > 0 and math.isfinite(peak) else 0
 
 
 def _unstable_modes(lam, A):

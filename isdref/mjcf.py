@@ -243,7 +243,7 @@ def joint_map(mech, real, edges, base, base_joints, translation, dt, housing):
         if e in tree_b:
             continue
         coef = (rows[e.i] - rows[e.j]) @ real.T @ y
-        if abs(coef[:nb] @ translation) > 1e-12:       # a deflection never moves rigidly
+        if not abs(coef[:nb] @ translation) <= 1e-12:   # a deflection never moves rigidly
             raise IsdrefError(f"element {e.element.name} depends on the absolute position")
         tendons.append((e.element.name, e.element.kind, e.element.value, coef))
     return JointMap(joints, nodes, to_state, flywheels, tendons)

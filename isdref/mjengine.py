@@ -371,8 +371,7 @@ def simulate(structure, values=None, law="passive", seeds=(0,), duration=100.0, 
         z = RoadStream(road, dt, np.random.default_rng(int(seed))).take(n_steps, include_start=True)
         hist.append(simulate_path(car.layout, z, dt, law, car.params, vehicle=vehicle,
                                   **options))
-    res = engine.result_from_histories(hist, dt, car.params["cmin"], car.params["cmax"], seeds,
-                                       warmup)
+    res = engine.result_from_histories(hist, dt, ctrl.cmin, ctrl.cmax, seeds, warmup)
     engine.check_result(res, road)
     res.warnings = warnings
     return res

@@ -18,8 +18,14 @@ target and swapped in only when complete. The rules:
   old folder is kept until the new one is in place, and then only the files its
   manifest lists are deleted -- a folder left holding anything else is kept, and
   said so;
+* a manifest read back is never trusted: a listed file is deleted only when its path
+  stays inside the old folder without passing through a link, it is a regular file,
+  and its content has the SHA-256 recorded when it was written (a listed folder only
+  when it is a real, empty folder there); anything else is left alone;
 * on any failure, SIGINT or SIGTERM (raised as KeyboardInterrupt by the command
-  line), the temporary folder and the lock are removed;
+  line), the temporary folder, the lock and the parent folders it created are removed;
+  a build folder that a killed writer (SIGKILL) left beside the target, marked with
+  that writer's process id, is removed by the next writer, under the lock;
 * folder and file modes follow the user's umask.
 """
 from __future__ import annotations
@@ -28,16 +34,19 @@ import ctypes
 import ctypes.util
 import errno
 import fcntl
+import hashlib
 import json
 import os
 import shutil
+import stat
 import sys
 import tempfile
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 
 from .errors import IsdrefError
 
 MANIFEST = "isdref-manifest.json"
+_BUILD_MARK = ".isdref-build"        # in a build folder until its commit: the writer's pid
 _RENAME_EXCHANGE = 2
 _AT_FDCWD = -100
 
@@ -124,6 +133,35 @@ def check_target(out, kind):
     return target
 
 
+def _alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _sha256(path):
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _inside(folder, rel):
+    """``folder / rel`` when `rel` is a plain relative path that stays inside `folder`
+    and passes through no link (the resolved path is the literal one), else None."""
+    parts = PurePosixPath(rel.rstrip("/")).parts
+    if not parts or rel.startswith("/") or any(p in ("..", ".", "") for p in parts):
+        return None
+    literal = Path(os.path.realpath(folder)).joinpath(*parts)
+    path = Path(folder).joinpath(*parts)
+    return path if os.path.realpath(path) == str(literal) else None
+
+
 def _read_manifest(folder):
     try:
         data = json.loads((folder / MANIFEST).read_text())
@@ -168,30 +206,73 @@ class OutputFolder:
         self.target = check_target(out, kind)
         self.tmp = None
         self._lock_fd = None
+        self._made = []                 # parent folders this writer created, outermost first
         self.kept_old = None
 
     def __enter__(self):
         try:
-            self.target.parent.mkdir(parents=True, exist_ok=True)
+            self._made_parents()
             self._lock()
+            self._remove_stale_builds()
             self.tmp = Path(tempfile.mkdtemp(prefix=f".{self.target.name}.build-",
                                              dir=self.target.parent))
             os.chmod(self.tmp, 0o777 & ~_umask())
+            (self.tmp / _BUILD_MARK).write_text(f"{os.getpid()}\n")
         except OSError as exc:
-            self._unlock()
+            self._abandon()
             raise IsdrefError(f"cannot write the {self.kind} to {self.target}: "
                               f"{exc.strerror or exc}") from None
         return self.tmp
 
     def __exit__(self, kind, value, tb):
+        if kind is not None:
+            self._abandon()
+            return False
         try:
-            if kind is None:
-                self._commit()
-            elif self.tmp is not None:
-                shutil.rmtree(self.tmp, ignore_errors=True)
-        finally:
-            self._unlock()
+            self._commit()
+        except BaseException:
+            self._abandon()
+            raise
+        self._unlock()
         return False
+
+    def _made_parents(self):
+        missing = []
+        p = self.target.parent
+        while not p.exists():
+            missing.append(p)
+            p = p.parent
+        for folder in reversed(missing):
+            folder.mkdir()
+            self._made.append(folder)
+
+    def _abandon(self):
+        """Remove what this writer created: the build folder, the lock, and the parent
+        folders it made (when they are still empty)."""
+        if self.tmp is not None:
+            shutil.rmtree(self.tmp, ignore_errors=True)
+            self.tmp = None
+        self._unlock()
+        for folder in reversed(self._made):
+            try:
+                folder.rmdir()
+            except OSError:
+                break
+
+    def _remove_stale_builds(self):
+        """Build folders of an earlier writer of this target that was killed (SIGKILL leaves
+        them): under the lock no other writer is alive, and only folders that carry this
+        module's mark, written by a process that is gone, are removed."""
+        for p in self.target.parent.glob(f".{self.target.name}.build-*"):
+            mark = p / _BUILD_MARK
+            if p.is_symlink() or not p.is_dir() or mark.is_symlink() or not mark.is_file():
+                continue
+            try:
+                pid = int(mark.read_text().strip())
+            except (OSError, ValueError):
+                continue
+            if not _alive(pid):
+                shutil.rmtree(p, ignore_errors=True)
 
     # --- lock ---------------------------------------------------------------------
     def _lock_path(self):
@@ -228,37 +309,54 @@ class OutputFolder:
 
     # --- commit -------------------------------------------------------------------
     def _commit(self):
+        (self.tmp / _BUILD_MARK).unlink()
         files = _listing(self.tmp)
-        manifest = {"kind": self.kind, "writer": "isdref", "files": files}
+        manifest = {"kind": self.kind, "writer": "isdref", "files": files,
+                    "sha256": {rel: _sha256(self.tmp / rel) for rel in files
+                               if not rel.endswith("/")}}
         (self.tmp / MANIFEST).write_text(json.dumps(manifest, indent=1) + "\n")
         if self.target.exists():
             check_target(self.target, self.kind)           # still ours after the build?
             if _exchange(self.tmp, self.target):
-                old = self.tmp
+                old, self.tmp = self.tmp, None           # now the old report: never abandoned
             else:
                 old = Path(tempfile.mkdtemp(prefix=f".{self.target.name}.old-",
                                             dir=self.target.parent))
                 os.rmdir(old)
                 os.rename(self.target, old)
-                os.rename(self.tmp, self.target)
+                try:
+                    os.rename(self.tmp, self.target)
+                except OSError:
+                    os.rename(old, self.target)          # the old report back in place
+                    raise
+                self.tmp = None
             self._remove_old(old)
         else:
             os.rename(self.tmp, self.target)
-        self.tmp = None
+            self.tmp = None
 
     def _remove_old(self, old):
-        """Delete what the old folder's manifest lists; keep anything else."""
+        """Delete what the old folder's manifest lists and it can prove it wrote (module
+        docstring); keep anything else."""
         manifest = _read_manifest(old) or {"files": []}
-        listed = set(manifest["files"]) | {MANIFEST}
+        digests = manifest.get("sha256") if isinstance(manifest.get("sha256"), dict) else {}
+        listed = {r for r in manifest["files"] if isinstance(r, str)}
         for rel in sorted(listed, key=lambda r: (r.endswith("/"), -r.count("/"))):
-            p = old / rel.rstrip("/")
+            path = _inside(old, rel)
+            if path is None:
+                continue
             try:
+                mode = os.lstat(path).st_mode
                 if rel.endswith("/"):
-                    p.rmdir()
-                elif p.is_file() and not p.is_symlink():
-                    p.unlink()
+                    if stat.S_ISDIR(mode):
+                        os.rmdir(path)
+                elif stat.S_ISREG(mode) and digests.get(rel) == _sha256(path):
+                    os.unlink(path)
             except OSError:
                 pass
+        own = old / MANIFEST
+        if own.is_file() and not own.is_symlink():
+            own.unlink()
         try:
             old.rmdir()
         except OSError:

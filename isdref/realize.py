@@ -500,7 +500,7 @@ def _free_basis(Ku, ng, names):
     m = Ku.shape[0]
     lam, vec = np.linalg.eigh(Ku)
     null = vec[:, lam <= 1e-10 * max(np.abs(lam).max(), 1.0)]
-    if null.shape[1] and np.abs(null[:ng]).max() > 1e-6:
+    if null.shape[1] and guards.exceeds(np.abs(null[:ng]).max(), 1e-6):
         raise NumericalError("no static equilibrium: no spring holds " + ", ".join(
             n for n, a in zip(names, np.abs(null[:ng]).max(axis=1)) if a > 1e-6)
             + ": the body drifts and the working space has no stationary value")
@@ -518,7 +518,7 @@ def _free_basis(Ku, ng, names):
 def _check_held(W, Kr, springs):
     """Refuse a held stiffness W^T Kr W that is singular or ill-conditioned."""
     cond = np.linalg.cond(W.T @ Kr @ W)
-    if not np.isfinite(cond) or cond > guards.COND_LIMIT:
+    if guards.exceeds(cond, guards.COND_LIMIT):
         listing = ", ".join(f"{k} = {v:g}" for k, v in springs) or "none"
         raise NumericalError(f"the stiffness matrix is singular or ill-conditioned (condition "
                              f"number {cond:.3g} > {guards.COND_LIMIT:g}; springs {listing} N/m): "

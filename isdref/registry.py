@@ -22,6 +22,8 @@ import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 
+import numpy as np
+
 from . import expr, paper
 from .errors import IsdrefError
 from .networks import Element
@@ -287,11 +289,12 @@ def literature_case():
 
 
 def check_value(name, value):
-    """A parameter value as a float, refusing non-numbers, NaN, inf and negatives."""
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise IsdrefError(f"parameter {name} must be a number, got {value!r}") from None
+    """A parameter value as a float, refusing non-numbers (booleans and strings too), NaN,
+    inf and negatives."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer,
+                                                                     np.floating)):
+        raise IsdrefError(f"parameter {name} must be a number, got {value!r}")
+    value = float(value)
     if not math.isfinite(value):
         raise IsdrefError(f"parameter {name} must be finite, got {value!r}")
     if value < 0:

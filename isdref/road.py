@@ -103,7 +103,10 @@ class Road:
     @property
     def gain(self):
         """White-noise gain g = gain_coeff * sqrt(Gq u) in m / sqrt(s) (eq. 14)."""
-        return self.gain_coeff * math.sqrt(self.roughness * self.speed)
+        product = self.roughness * self.speed
+        if not math.isfinite(product):                # Gq u overflows: the same root, split
+            return self.gain_coeff * math.sqrt(self.roughness) * math.sqrt(self.speed)
+        return self.gain_coeff * math.sqrt(product)
 
     @property
     def variance(self):

@@ -32,9 +32,10 @@ def _cell(paper_value, samples):
     sd = float(samples.std(ddof=1)) if samples.size > 1 else 0.0
     gap = (paper_value - mean) / mean
     within = lo <= paper_value <= hi
-    z = (paper_value - mean) / sd if sd > 0 else math.inf
+    spread = (f"{(paper_value - mean) / sd:+.1f} sd of a single run" if sd > 0 else
+              f"no spread to compare with: {samples.size} seed(s)")
     verdict = ("within band" if within else
-               f"outside band: paper {100 * gap:+.1f} % vs mean ({z:+.1f} sd of a single run)")
+               f"outside band: paper {100 * gap:+.1f} % vs mean ({spread})")
     return {"mean": mean, "band": [lo, hi], "sd": sd, "gap_rel": gap, "within": within,
             "verdict": verdict, "samples": samples.tolist()}
 

@@ -36,6 +36,7 @@ import json
 import math
 import os
 import sqlite3
+import stat
 import sys
 import time
 import zlib
@@ -500,6 +501,8 @@ class Store:
             if existed and not _is_store(path):
                 raise IsdrefError(f"--store {path}: exists and is not an isdref topology store; "
                                   "refusing to touch it")
+            if existed and not os.access(path, os.W_OK):
+                raise IsdrefError(f"--store {path}: is read-only; a search must record its rows")
             self.db = sqlite3.connect(path)
             self.db.execute(f"CREATE TABLE IF NOT EXISTS {_TABLE} (settings TEXT, stage TEXT, "
                             "expression TEXT, row TEXT, PRIMARY KEY (settings, stage, expression))")
@@ -508,21 +511,45 @@ class Store:
             raise IsdrefError(f"--store {path}: {exc}") from None
 
     def done(self, key, stage):
-        """{expression: row} finished under these settings."""
+        """{expression: row} finished under these settings.
+
+        Raises
+        ------
+        IsdrefError
+            When the store cannot be read or a row is not one this search wrote (not
+            JSON, not a table, or for another expression than its key).
+        """
         if self.db is None:
             return dict(self.rows.get((key, stage), {}))
-        cur = self.db.execute(f"SELECT expression, row FROM {_TABLE} WHERE settings = ? AND "
-                              "stage = ?", (key, stage))
-        return {e: json.loads(r) for e, r in cur}
+        try:
+            cur = self.db.execute(f"SELECT expression, row FROM {_TABLE} WHERE settings = ? "
+                                  "AND stage = ?", (key, stage))
+            rows = cur.fetchall()
+        except sqlite3.Error as exc:
+            raise IsdrefError(f"--store {self.path}: cannot be read ({exc})") from None
+        out = {}
+        for expression, text in rows:
+            try:
+                row = json.loads(text)
+            except (TypeError, ValueError):
+                row = None
+            if not (isinstance(row, dict) and row.get("expression") == expression):
+                raise IsdrefError(f"--store {self.path}: the row for {expression!r} is not one "
+                                  "isdref wrote (corrupt); use another store or remove it")
+            out[expression] = row
+        return out
 
     def put(self, key, stage, row):
         """Record one finished row (committed at once: a kill loses no finished work)."""
         if self.db is None:
             self.rows.setdefault((key, stage), {})[row["expression"]] = row
             return
-        self.db.execute(f"INSERT OR REPLACE INTO {_TABLE} VALUES (?, ?, ?, ?)",
-                        (key, stage, row["expression"], json.dumps(row)))
-        self.db.commit()
+        try:
+            self.db.execute(f"INSERT OR REPLACE INTO {_TABLE} VALUES (?, ?, ?, ?)",
+                            (key, stage, row["expression"], json.dumps(row)))
+            self.db.commit()
+        except sqlite3.Error as exc:
+            raise IsdrefError(f"--store {self.path}: cannot be written ({exc})") from None
 
     def close(self):
         """Close the file; a store this run created and left empty is removed."""
@@ -534,17 +561,26 @@ class Store:
             os.remove(self.path)
 
 
+_COLUMNS = ["settings", "stage", "expression", "row"]
+
+
 def _is_store(path):
+    """True for a regular SQLite file whose only table is this search's, with its columns
+    (a named pipe, a device, a user's own database, even an empty one, are not)."""
     try:
+        if not stat.S_ISREG(os.stat(path).st_mode):     # never open a FIFO or a device
+            return False
         with open(path, "rb") as f:
             if f.read(16) != b"SQLite format 3\x00":
                 return False
         db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
         try:
-            names = {r[0] for r in db.execute("SELECT name FROM sqlite_master")}
+            names = {r[0] for r in db.execute("SELECT name FROM sqlite_master "
+                                              "WHERE type = 'table'")}
+            columns = [r[1] for r in db.execute(f"PRAGMA table_info({_TABLE})")]
         finally:
             db.close()
-        return _TABLE in names or not names
+        return names == {_TABLE} and columns == _COLUMNS
     except (OSError, sqlite3.Error):
         return False
 
@@ -591,9 +627,11 @@ def client(scheduler=None, workers=None):
 
     from distributed import Client, LocalCluster
     if scheduler in (None, "local"):
-        with LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                          processes=True, dashboard_address=":0",
-                          silence_logs=logging.ERROR) as cluster, Client(cluster) as c:
+        with _workers_ignore_sigint():
+            cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1,
+                                   threads_per_worker=1, processes=True, dashboard_address=":0",
+                                   silence_logs=logging.ERROR)
+        with cluster, Client(cluster) as c:
             yield c
         return
     try:
@@ -604,6 +642,23 @@ def client(scheduler=None, workers=None):
         yield c
     finally:
         c.close()
+
+
+@contextmanager
+def _workers_ignore_sigint():
+    """SIGINT ignored while the worker processes start, so that they inherit it ignored:
+    Ctrl-C (sent to the whole process group) interrupts this process, which shuts the
+    cluster down, instead of printing a traceback from every worker."""
+    import signal
+    import threading
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _single_threaded(fn, *args):

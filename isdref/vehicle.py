@@ -254,9 +254,12 @@ def load(name):
     path = Path(name)
     if path.suffix == ".toml" or path.exists():
         try:
-            raw = tomllib.loads(path.read_text())
+            raw = tomllib.loads(path.read_text(encoding="utf-8"))
         except OSError as exc:
             raise IsdrefError(f"{name}: cannot read the vehicle file ({exc.strerror})") from None
+        except UnicodeDecodeError as exc:
+            raise IsdrefError(f"{name}: not a UTF-8 text file (byte {exc.start}); a vehicle "
+                              "file is TOML") from None
         except tomllib.TOMLDecodeError as exc:
             raise IsdrefError(f"{name}: not a TOML file ({exc})") from None
         if len(raw) != 1:
@@ -270,10 +273,7 @@ def load(name):
 def _positive(entry, key, where, allow_zero=False):
     if key not in entry:
         raise IsdrefError(f"{where}: missing field {key!r}")
-    try:
-        value = float(entry[key])
-    except (TypeError, ValueError):
-        raise IsdrefError(f"{where}: {key} must be a number, got {entry[key]!r}") from None
+    value = _number(entry[key], f"{where}: {key}")
     if not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
         raise IsdrefError(f"{where}: {key} must be {'>= 0' if allow_zero else '> 0'}, "
                           f"got {entry[key]!r}")
@@ -281,10 +281,10 @@ def _positive(entry, key, where, allow_zero=False):
 
 
 def _number(value, where):
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise IsdrefError(f"{where} must be a number, got {value!r}") from None
+    """A TOML number (integer or float; not a boolean, not a string of digits)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise IsdrefError(f"{where} must be a number, got {value!r}")
+    return float(value)
 
 
 _KEYS = {"kind", "description", "source", "provenance", "ms", "Ix", "Iy", "a", "b",
@@ -603,8 +603,23 @@ def bump(n_steps, dt, speed, tracks=1, pre=0, height=0.1, length=5.0, start=1.0)
     return np.tile(z, (tracks, 1))
 
 
+MAX_DELAY_SAMPLES = 10_000_000       # road samples before t = 0 (80 MB a track)
+
+
 def delay_samples(vehicle, speed, dt):
     """The rear wheels' delay tau = (a + b) / u in steps (a float) and the number of
-    samples a path needs before t = 0."""
+    samples a path needs before t = 0.
+
+    Raises
+    ------
+    IsdrefError
+        When the delay needs more than :data:`MAX_DELAY_SAMPLES` samples (checked before
+        anything is allocated).
+    """
     tau = vehicle.wheelbase / speed
-    return tau / dt, int(math.ceil(tau / dt)) + 1
+    steps = tau / dt
+    if not steps <= MAX_DELAY_SAMPLES:
+        raise IsdrefError(f"at {speed:g} m/s the rear wheels see the road {tau:.3g} s after the "
+                          f"front ones: {steps:.3g} steps of {dt:g} s before the run, more than "
+                          f"{MAX_DELAY_SAMPLES:.0e}; raise the speed or the step")
+    return steps, int(math.ceil(steps)) + 1

@@ -42,8 +42,9 @@ from scipy import signal
 from scipy.integrate import quad_vec
 from scipy.linalg import expm, matrix_balance, solve_continuous_lyapunov
 
-from . import iso2631
+from . import guards, iso2631
 from .errors import IsdrefError, NumericalError
+from .linear import power_of_two
 from .vehicle import coherence, track_filters
 
 # weighted outputs: (name, ISO 2631-1 weighting, the body row it weights)
@@ -283,11 +284,13 @@ def rms(model, c, road, tracks="correlated"):
             rows.append(Yw)
             p += q
         Cout.append(np.vstack(rows))
+    e = power_of_two(Ba)                        # exact scaling, as linear.stationary_rms
+    Ba = np.ldexp(Ba, -e)
     Q = Ba @ Ba.T
     P = solve_continuous_lyapunov(Aa, -Q)
     residual = np.linalg.norm(Aa @ P + P @ Aa.T + Q) / (
         2 * np.linalg.norm(Aa) * np.linalg.norm(P) + np.linalg.norm(Q))
-    if not residual < LYAP_RESIDUAL:
+    if guards.exceeds(residual, LYAP_RESIDUAL):
         raise NumericalError(f"the vehicle's Lyapunov equation is ill-conditioned "
                              f"(relative residual {residual:.2g})")
     CF, CR = Cout
@@ -295,10 +298,12 @@ def rms(model, c, road, tracks="correlated"):
     cross = CF @ expm(Aa * tau) @ P @ CR.T
     var = (np.einsum("ij,jk,ik->i", CF, P, CF) + np.einsum("ij,jk,ik->i", CR, P, CR)
            + 2.0 * np.diag(cross))
-    if np.any(var < -1e-12 * np.max(np.abs(var))):
+    if guards.exceeds(-var, 1e-12 * np.max(np.abs(var))):
         raise NumericalError("negative variance from the vehicle's covariance: ill-conditioned")
     names = model.output_names() + [w for w, _, _ in weighted]
-    return dict(zip(names, np.sqrt(np.maximum(var, 0.0)).tolist()))
+    rms = np.ldexp(np.sqrt(np.maximum(var, 0.0)), e)
+    guards.check_finite(rms, "the vehicle's stationary RMS")
+    return dict(zip(names, rms.tolist()))
 
 
 def modes(model, c):

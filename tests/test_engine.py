@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from isdref import controllers, engine, linear, quartercar
+from isdref import controllers, engine, kernelgen, linear, quartercar
 from isdref.errors import IsdrefError, NumericalError
 from isdref.road import Road
 
@@ -716,3 +716,16 @@ def test_s1_loop_options_match_a_hand_written_rk4(s1_loop):
             assert np.all(err < 1e-10), err
         else:
             assert np.all(err > 1e-3), err
+
+
+def test_a_state_passed_as_one_tuple_gives_the_same_bits(monkeypatch):
+    # above 20 states the generated kernel hands its state to _rhs as one tuple (CPython
+    # calls a function of more than 30 arguments through *args, which numba cannot inline:
+    # 22 first-order junctions failed to compile); forced on S4 here, the arithmetic and so
+    # every bit must be the same as the argument-by-argument kernel
+    args = ("S4", None, "pdd", [0, 1], 2.0)
+    plain = engine.simulate(*args, record_every=1)
+    monkeypatch.setattr(kernelgen, "_MAX_STATE_ARGS", 2)
+    tupled = engine.simulate(*args, record_every=1)
+    assert np.array_equal(tupled.history, plain.history)
+    assert np.array_equal(tupled.J, plain.J)

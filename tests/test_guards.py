@@ -346,3 +346,58 @@ def test_check_finite_message():
     with pytest.raises(NumericalError) as info:                   # the first six only
         guards.check_finite(np.full(8, np.nan), "y")
     assert str(info.value) == "y is not finite (0, 1, 2, 3, 4, 5)"
+
+
+# --- NaN fails every guard -----------------------------------------------------------------
+
+NAN = float("nan")
+
+
+def test_exceeds_lets_no_nan_through():
+    assert guards.exceeds(NAN, 1.0) and guards.exceeds([0.1, NAN], 1.0)
+    assert guards.exceeds(math.inf, 1e300) and not guards.exceeds([0.1, 1.0], 1.0)
+    assert not (NAN > 1.0)                      # why: the comparison a guard must not use
+
+
+@pytest.mark.parametrize("guard", [
+    lambda: guards.check_rk4_step(1e-3, [("c = 1000 N s/m", np.array([-1 + 10j, NAN]))]),
+    lambda: guards.check_rk4_step(1e-3, [("c = 1000 N s/m", np.array([complex(NAN, 5.0)]))]),
+    lambda: guards.check_mass_matrix(np.array([[1.0, 0.0], [0.0, NAN]]), ["zs", "zu"]),
+    lambda: guards.check_spread(np.array([-1.0, NAN])),
+    lambda: guards.check_finite({"J1": NAN}, "the RMS"),
+])
+def test_every_guard_refuses_nan(guard):
+    with pytest.raises(NumericalError):
+        guard()
+
+
+def test_a_nan_lyapunov_solution_is_refused(monkeypatch):
+    car = quartercar.build("S0")
+    monkeypatch.setattr(linear.control, "lyap", lambda A, Q: np.full_like(A, NAN))
+    with pytest.raises(NumericalError):
+        linear.stationary_rms(car, car.c, Road())
+
+
+@pytest.mark.parametrize("gq", [1e-300, 1e-20, 1e300, 1e308])
+def test_rms_scales_with_sqrt_gq_over_every_double(gq):
+    # every RMS of the closed loop is linear in the noise gain: J(Gq) = J(Gq0) sqrt(Gq / Gq0)
+    # (before: 1e300 gave J1 = 1.8e-150 through a NaN residual, 1e308 a traceback)
+    car, ref = quartercar.build("S0"), Road(gq=2.56e-4)
+    J0 = linear.stationary_rms(car, car.c, ref)
+    J = linear.stationary_rms(car, car.c, Road(gq=gq))
+    for k in ("J1", "J2", "J3"):
+        assert J[k] == pytest.approx(J0[k] * (math.sqrt(gq) / math.sqrt(2.56e-4)), rel=1e-12)
+    out = cli.main(["linear", "S0", "--gq", repr(gq), "--json"])
+    assert out == 0
+
+
+def test_no_guard_is_written_so_that_nan_passes():
+    # a guard "if x > LIMIT: raise" is false for NaN; guards use exceeds() or "not (x <= t)"
+    import re
+    from pathlib import Path
+    pattern = re.compile(r"^\s*(el)?if [^#]*\b\w+ > [A-Z_]*(TOL|LIMIT|RESIDUAL|FLAG|REFUSE|WARN)"
+                         r"\b")
+    package = Path(guards.__file__).parent
+    offenders = [f"{p.name}:{i}" for p in package.glob("*.py")
+                 for i, line in enumerate(p.read_text().splitlines(), 1) if pattern.search(line)]
+    assert not offenders

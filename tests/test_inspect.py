@@ -1,6 +1,7 @@
 """`isdref inspect`: listing, network reconstruction, bad files, rendering."""
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -135,3 +136,37 @@ def test_render(tmp_path):
     from matplotlib import image
     img = image.imread(png)
     assert img.shape[:2] == (480, 640) and np.std(img) > 0.02        # not a blank frame
+
+
+# --- every attribute the generator writes, and the response at the damper's limits ----------
+
+_S3 = Path(__file__).resolve().parents[1] / "mjmodels" / "s3.xml"
+
+
+@pytest.mark.parametrize("old, new, words", [
+    ('gainprm="0 0 -1" ctrlrange="0 1000000"', 'gainprm="0 0 -1" ctrlrange="0 2000"',
+     "damper"),                                             # PDD needs cmax 9817
+    ('biasprm="0 -190000.0 0"', 'biasprm="0 -190000.0 0" forcerange="-50 50"', "force range"),
+    ('<fixed name="k3" stiffness="2122.0" springlength="0">',
+     '<fixed name="k3" stiffness="2122.0" springlength="0" range="-0.01 0.01">', "tendon 'k3'"),
+    ('<accelerometer name="body_acc" site="imu" />',
+     '<accelerometer name="body_acc" site="imu" cutoff="5" />', "cutoff"),
+    ('timestep="0.001"', 'timestep="0.05"', "timestep 0.05 s"),
+    ('integrator="RK4"', 'integrator="Euler"', "option integrator"),
+    ('<text name="isdref_vehicle" data="wang2024" />',
+     '<text name="isdref_vehicle" data="wang2025" />', "does not know"),
+    ('<numeric name="param_k1" data="15128.0" />', '<numeric name="param_k1" data="15128.02" />',
+     "15128.02"),
+])
+def test_inspect_sees_every_attribute_and_the_damper_limits(tmp_path, old, new, words):
+    # before: each of these "implements S3" with exit 0, though its response differs by
+    # 3-100 % or diverges (the comparison ignored ranges, limits, sensor processing and
+    # options; the frequency check ran at the fixed damper only)
+    text = _S3.read_text()
+    assert text.count(old) == 1
+    path = tmp_path / "s3.xml"
+    path.write_text(text.replace(old, new))
+    res = inspect_mjcf.inspect(path)
+    assert not res["implements"]
+    assert any(words in c for c in res["causes"]), res["causes"]
+    assert inspect_mjcf.inspect(_S3)["implements"]

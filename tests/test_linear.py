@@ -509,16 +509,20 @@ def test_lyapunov_residual_guard(monkeypatch):
     nA, nP, nQ = (np.linalg.norm(X) for X in (A, P, Q))
     target = 2e-9
     eps = target * (2 * nA * nP + nQ) / (nQ - 2 * target * nA * nP)
-    monkeypatch.setattr(linear.control, "lyap", lambda A_, Q_: (1 + eps) * P)
+    # the solver is called for the noise scaled by an exact power of two (stationary_rms):
+    # answer (1 + eps) times the true solution of whatever Q it is given
+    solve = linear.control.lyap
+    monkeypatch.setattr(linear.control, "lyap", lambda A_, Q_: (1 + eps) * solve(A_, Q_))
     with pytest.raises(NumericalError) as err:
         linear.stationary_rms(car, c, road)
     assert re.fullmatch(rf"S0 with c = 1000 N s/m on a {ROAD_C}: the Lyapunov solution fails "
-                        r"its check \(relative residual 2e-09, variances \[[^]]+\]\)",
+                        r"its check \(relative residual 2e-09, variances per \(2\^-?\d+\)\^2 "
+                        r"\[[^]]+\]\)",
                         str(err.value))
     # 0.5e-9 is accepted, and the RMS is that of (1 + eps) P (1e-12: round-off)
     target = 0.5e-9
     eps2 = target * (2 * nA * nP + nQ) / (nQ - 2 * target * nA * nP)
-    monkeypatch.setattr(linear.control, "lyap", lambda A_, Q_: (1 + eps2) * P)
+    monkeypatch.setattr(linear.control, "lyap", lambda A_, Q_: (1 + eps2) * solve(A_, Q_))
     J = linear.stationary_rms(car, c, road)
     C = linear.noise_system(car, c, road)[2]
     expected = np.sqrt((1 + eps2) * np.einsum("ij,jk,ik->i", C, P, C))
@@ -527,7 +531,7 @@ def test_lyapunov_residual_guard(monkeypatch):
     # relative here, the solver's own residual being ~1e-16 ||A|| ||P||) still passes
     target = 1e-9 * (1 - 2e-6)
     eps3 = target * (2 * nA * nP + nQ) / (nQ - 2 * target * nA * nP)
-    monkeypatch.setattr(linear.control, "lyap", lambda A_, Q_: (1 + eps3) * P)
+    monkeypatch.setattr(linear.control, "lyap", lambda A_, Q_: (1 + eps3) * solve(A_, Q_))
     J = linear.stationary_rms(car, c, road)
     expected = np.sqrt((1 + eps3) * np.einsum("ij,jk,ik->i", C, P, C))
     np.testing.assert_allclose([J["J1"], J["J2"], J["J3"]], expected, rtol=1e-12)
@@ -625,8 +629,8 @@ def test_negative_variance_guard(monkeypatch):
     road = WHITE
     g2 = road.gain**2
 
-    def solver(s):
-        return lambda A_, Q_: np.diag([g2 / 2, -s])
+    def solver(s):                    # scaled with the Q it is given (an exact power of 2)
+        return lambda A_, Q_: np.diag([g2 / 2, -s]) * (Q_[0, 0] / g2)
 
     # s = 6.5e-10 g^2: residual 8.0e-10 passes, but var1 = -s is below -1e-9 times the
     # largest variance (g^2 / 2): refused

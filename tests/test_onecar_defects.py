@@ -1,26 +1,16 @@
 """Where the quarter car and the vehicles meet: the six defects of the one-car issue, each
 against an independent reference (the other engine, the Python model built by hand, an
 equivalent network), each failing on the code before its fix."""
-import contextlib
-import io
 import json
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
-from isdref import cli, engine, linear, mjengine, quartercar, vehicle, vehiclelinear
+from isdref import engine, linear, mjengine, quartercar, vehicle, vehiclelinear
 from isdref.road import Road
+from test_cli import run
 
 ROAD = Road(grade="C", speed=20.0)
-
-
-def run(*args):
-    """cli.main in-process."""
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = cli.main(list(args))
-    return SimpleNamespace(returncode=code, stdout=out.getvalue(), stderr=err.getvalue())
 
 
 # --- 1. MuJoCo takes the vehicle it is given ------------------------------------------------

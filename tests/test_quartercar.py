@@ -42,10 +42,12 @@ def test_check_params_completes_every_parameter_in_order():
 def test_check_params_overrides_vehicle_and_damping_range():
     conv = registry.get("conventional")
     # another quarter car's constants (wang2024: 320 kg, 45 kg, 190 kN/m), one overridden
-    p = quartercar.check_params(conv, {"mu": "40"}, vehicle="wang2024")
+    p = quartercar.check_params(conv, {"mu": 40}, vehicle="wang2024")
     assert (p["ms"], p["mu"], p["kt"]) == (320.0, 40.0, 190000.0)
+    with pytest.raises(IsdrefError, match="mu must be a number, got '40'"):
+        quartercar.check_params(conv, {"mu": "40"})         # no silent coercion of text
     # the damping range defaults to the (overridden) controlled damper; given, it is kept
-    p = quartercar.check_params(conv, {"c": 3000, "k": "7e4"})
+    p = quartercar.check_params(conv, {"c": 3000, "k": 7e4})
     assert (p["k"], p["c"], p["cmin"], p["cmax"]) == (70000.0, 3000.0, 3000.0, 3000.0)
     p = quartercar.check_params(conv, {"cmin": 500, "cmax": 5000})
     assert (p["c"], p["cmin"], p["cmax"]) == (2615.0, 500.0, 5000.0)

@@ -7,7 +7,9 @@ MUJOCO_LOG.TXT in the working folder.
 """
 import contextlib
 import io
+import json
 import os
+import shutil
 import signal
 import stat
 import subprocess
@@ -112,6 +114,63 @@ def test_replace_keeps_foreign_files_and_swaps_atomically(tmp_path):
     assert (out / "notes.txt").read_text() == "mine"
 
 
+def _write_manifest(out, **changes):
+    path = out / outdir.MANIFEST
+    manifest = json.loads(path.read_text())
+    manifest.update(changes)
+    path.write_text(json.dumps(manifest))
+
+
+def test_a_tampered_manifest_deletes_nothing_outside(tmp_path):
+    # the old report's manifest is read back, never trusted: entries that leave the folder
+    # (../, absolute) are ignored, and so is a listed file whose content is not what the
+    # report wrote
+    out = tmp_path / "rep"
+    victim, absolute = tmp_path / "victim.txt", tmp_path / "elsewhere" / "abs.txt"
+    absolute.parent.mkdir()
+    victim.write_text("keep")
+    absolute.write_text("keep")
+    with outdir.OutputFolder(out, "report") as tmp:
+        _fake_report(tmp, "old")
+    files = json.loads((out / outdir.MANIFEST).read_text())["files"]
+    _write_manifest(out, files=files + ["../victim.txt", str(absolute), "figures/../../victim.txt"])
+    (out / "index.html").write_text("edited by the user")           # not what was written
+    with outdir.OutputFolder(out, "report") as tmp:
+        _fake_report(tmp, "new")
+    assert victim.read_text() == "keep" and absolute.read_text() == "keep"
+    assert (out / "index.html").read_text() == "new"
+    kept = tmp_path / "rep.previous"
+    assert (kept / "index.html").read_text() == "edited by the user"   # kept, not deleted
+    assert not (kept / "figures").exists()                            # verified: deleted
+
+
+def test_a_symlinked_subfolder_is_never_followed(tmp_path):
+    out, mine = tmp_path / "rep", tmp_path / "myfigs"
+    with outdir.OutputFolder(out, "report") as tmp:
+        _fake_report(tmp, "old")
+    shutil.rmtree(out / "figures")
+    mine.mkdir()
+    (mine / "a.png").write_text("old")          # same name and content as the report's file
+    (out / "figures").symlink_to(mine)
+    with outdir.OutputFolder(out, "report") as tmp:
+        _fake_report(tmp, "new")
+    assert (mine / "a.png").read_text() == "old"
+    assert (tmp_path / "rep.previous" / "figures").is_symlink()
+    assert (out / "figures" / "a.png").read_text() == "new" and not (out / "figures").is_symlink()
+
+
+def test_an_old_manifest_without_digests_deletes_nothing(tmp_path):
+    # a manifest that cannot prove what was written (no digests, as before this check, or a
+    # forged one) leaves every file where it is, in rep.previous
+    out = tmp_path / "rep"
+    with outdir.OutputFolder(out, "report") as tmp:
+        _fake_report(tmp, "old")
+    _write_manifest(out, sha256={"index.html": "0" * 64})
+    with outdir.OutputFolder(out, "report") as tmp:
+        _fake_report(tmp, "new")
+    assert (tmp_path / "rep.previous" / "index.html").read_text() == "old"
+
+
 def test_failure_leaves_old_folder_and_no_debris(tmp_path):
     out = tmp_path / "rep"
     with outdir.OutputFolder(out, "report") as tmp:
@@ -169,3 +228,61 @@ def test_mujoco_leaves_no_log_file(tmp_path):
             "assert d.warning[mujoco.mjtWarning.mjWARN_BADQVEL].number > 0\n")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=tmp_path, capture_output=True)
     assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+
+
+def test_a_failed_write_removes_the_parents_it_made(tmp_path):
+    out = tmp_path / "a" / "b" / "rep"
+    with pytest.raises(RuntimeError):
+        with outdir.OutputFolder(out, "report") as tmp:
+            _fake_report(tmp)
+            raise RuntimeError("terminated")
+    assert list(tmp_path.iterdir()) == []                    # a/, a/b/ gone with the build
+
+
+def test_a_killed_writers_build_is_removed_by_the_next(tmp_path):
+    # SIGKILL leaves the build folder: the next writer removes it under the lock when its
+    # mark names a process that is gone; a folder without the mark is not isdref's to remove
+    out = tmp_path / "rep"
+    code = ("import os, sys\nfrom isdref import outdir\n"
+            "with outdir.OutputFolder(sys.argv[1], 'report') as t:\n"
+            "    (t / 'index.html').write_text('partial')\n    os._exit(9)\n")
+    subprocess.run([sys.executable, "-c", code, str(out)])
+    stale = [p for p in tmp_path.iterdir() if p.name.startswith(".rep.build-")]
+    assert len(stale) == 1
+    lookalike = tmp_path / ".rep.build-mine"
+    lookalike.mkdir()
+    (lookalike / "notes.txt").write_text("mine")
+    with outdir.OutputFolder(out, "report") as tmp:
+        _fake_report(tmp)
+    assert not stale[0].exists()
+    assert (lookalike / "notes.txt").read_text() == "mine"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".rep.build-mine", "rep"]
+
+
+def test_a_full_disk_is_one_line_and_leaves_the_old_report(tmp_path, monkeypatch):
+    import errno
+    out = tmp_path / "rep"
+    with outdir.OutputFolder(out, "report") as tmp:
+        _fake_report(tmp, "old")
+
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device", str(out))
+
+    monkeypatch.setattr(outdir, "_sha256", full)            # while the manifest is written
+    with pytest.raises(OSError):
+        with outdir.OutputFolder(out, "report") as tmp:
+            _fake_report(tmp, "new")
+    assert (out / "index.html").read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["rep"]
+    from isdref import report
+    monkeypatch.setattr(report, "write", full)
+    res = SimpleNamespace(**dict(zip(("code", "err"), _main("report", "--out", str(out)))))
+    assert res.code == 2 and res.err.strip().splitlines() == [
+        f"isdref: error: No space left on device ({out})"]
+
+
+def _main(*args):
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        code = isdref_cli.main(list(args))
+    return code, err.getvalue()

@@ -33,3 +33,21 @@ def test_pio_beats_published_s4_under_relative_reading():
     res = optimize.optimize(pr, "pio", budget=1500, seed=0)
     paper_J = pr.evaluate(pr.paper_point()[None])[0]
     assert res["feasible"] and res["J1"] < paper_J[0]
+
+
+def test_twenty_two_first_order_junctions_through_the_fast_engine():
+    # 22 identical parallel branches (k_i + c_i) are the admittance of one branch
+    # (22 k_i + 22 c_i); started at rest, identical branches stay identical, so the fast
+    # engine must give the single branch's numbers to round-off (before: numba could not
+    # compile the kernel, "Calling a closure with *args is unsupported")
+    n = 22
+    many = " | ".join(["k", "c"] + [f"(k{i} + c{i})" for i in range(2, 2 + n)])
+    vals = {"k": 6e4, "c": 1500.0, **{f"k{i}": 1000.0 for i in range(2, 2 + n)},
+            **{f"c{i}": 500.0 for i in range(2, 2 + n)}}
+    one = {"k": 6e4, "c": 1500.0, "k2": n * 1000.0, "c2": n * 500.0}
+    a = engine.simulate(many, vals, "passive", [0], 5.0, record_every=1)
+    b = engine.simulate("k | c | (k2 + c2)", one, "passive", [0], 5.0, record_every=1)
+    for row in range(3):                   # body acceleration, travel, tire load: 1e-9 of each
+        ref = b.history[0, 0, row]
+        np.testing.assert_allclose(a.history[0, 0, row], ref, rtol=0,
+                                   atol=1e-9 * np.abs(ref).max())

@@ -7,6 +7,7 @@ import signal
 import sqlite3
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -272,3 +273,23 @@ def test_a_failed_run_leaves_no_store_it_created(tmp_path, capsys):
     assert cli.main(["topology", "--max-elements", "1", "--store", str(store),
                      "--scheduler", "tcp://127.0.0.1:9"]) == 2
     assert "cannot reach" in capsys.readouterr().err and not store.exists()
+
+
+def test_ctrl_c_during_a_local_cluster_run_is_one_line(tmp_path):
+    # Ctrl-C reaches the whole process group: the workers now ignore it (they inherit
+    # SIGINT ignored) and the parent shuts the cluster down (before: 33 lines of worker
+    # tracebacks before "interrupted"). The signal is sent once the store holds a row, a
+    # point where the cluster is certainly up.
+    store = tmp_path / "s.sqlite"
+    proc = subprocess.Popen([sys.executable, "-m", "isdref.cli", "topology", "--max-elements",
+                             "3", "--workers", "2", "--store", str(store), "--json"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    while _rows(store) < 1:
+        assert proc.poll() is None, proc.stderr.read()
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate()
+    assert proc.returncode == 130
+    assert err.strip().splitlines() == ["isdref: interrupted"]

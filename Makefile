@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 
-.PHONY: report test test-slow mutation clean
+.PHONY: report test test-slow docs mutation clean
 
 $(BIN)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -18,6 +18,9 @@ test: $(BIN)/.installed         ## the default test run (< 10 min)
 	bash .ci/system-deps
 	$(BIN)/python -m pytest -q
 
+docs: $(BIN)/.installed         ## the documentation in docs/_build/html (warnings are errors)
+	MPLBACKEND=Agg MUJOCO_GL=osmesa $(BIN)/sphinx-build -W --keep-going -b html docs docs/_build/html
+
 test-slow: $(BIN)/.installed    ## the long checks marked slow
 	$(BIN)/python -m pytest -q -m slow
 
@@ -29,4 +32,4 @@ mutation: $(BIN)/.installed     ## mutation testing of the physics and study mod
 	cat validation/mutation-report.txt
 
 clean:
-	rm -rf $(VENV) report
+	rm -rf $(VENV) report docs/_build docs/generated docs/auto_examples

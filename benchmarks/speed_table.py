@@ -1,4 +1,4 @@
-"""Regenerate the README's speed table from the benchmarks' JSON outputs.
+"""Regenerate the documentation's speed table (docs/speed.md) from the benchmarks' JSON.
 
     .venv/bin/python benchmarks/engine_bench.py > benchmarks/engine.json
     .venv/bin/python benchmarks/mujoco_bench.py > benchmarks/mujoco.json
@@ -7,13 +7,13 @@
     .venv/bin/python benchmarks/speed_table.py benchmarks/engine.json benchmarks/mujoco.json \
         benchmarks/vehicle.json benchmarks/topology.json
 
-rewrites the part of README.md between ``<!-- speed:begin -->`` and ``<!-- speed:end -->``.
+rewrites the part of docs/speed.md between ``<!-- speed:begin -->`` and ``<!-- speed:end -->``.
 """
 import json
 import sys
 from pathlib import Path
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+PAGE = Path(__file__).resolve().parents[1] / "docs" / "speed.md"
 
 
 def rate(d):
@@ -79,10 +79,10 @@ def topology_rows(t):
 
 def main():
     e, m, v, t = (json.loads(Path(p).read_text()) for p in sys.argv[1:5])
-    text = README.read_text()
+    text = PAGE.read_text()
     head, rest = text.split("<!-- speed:begin -->", 1)
     _, tail = rest.split("<!-- speed:end -->", 1)
-    README.write_text(head + "<!-- speed:begin -->\n" + table(e, m, v, t) + "\n<!-- speed:end -->"
+    PAGE.write_text(head + "<!-- speed:begin -->\n" + table(e, m, v, t) + "\n<!-- speed:end -->"
                       + tail)
 
 

@@ -17,8 +17,10 @@ Examples
 """
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -27,6 +29,9 @@ from . import engine, linear, quartercar, registry
 from .errors import IsdrefError
 from .registry import Layout
 from .road import Road
+
+if TYPE_CHECKING:
+    from .design import DesignResult
 
 UNITS = {"J1": "m/s^2", "J2": "m", "J3": "N"}
 
@@ -41,19 +46,35 @@ def _frame(values: dict, extra: dict | None = None) -> pd.DataFrame:
 class LinearResult:
     """Exact stationary RMS and modes of a strut (see :func:`linear_rms`).
 
-    Attributes
+    Parameters
     ----------
-    layout, expression : str
+    layout : str
+        Registry name, or the expression of a user's strut.
+    expression : str
+        The strut's network expression.
     vehicle : str
         The quarter car (registry name) whose ms, mu, kt were used.
-    J1, J2, J3 : float
-        RMS body acceleration (m/s^2), working space (m), dynamic tire load (N).
-    stable, stationary : bool
+    J1 : float
+        RMS body acceleration, m/s^2.
+    J2 : float
+        RMS working space, m.
+    J3 : float
+        RMS dynamic tire load, N.
+    stable : bool
+        Every mode that reaches the outputs is in the open left half-plane.
+    stationary : bool
+        The least-damped such mode has a damping ratio of at least
+        :data:`isdref.linear.STATIONARY_DAMPING`.
     min_damping_ratio : float
+        Smallest modal damping ratio of the modes that reach the outputs.
     min_damping_freq_hz : float
+        Frequency of that mode, Hz.
     hidden_modes_hz : list of float
+        Frequencies of the modes that nothing excites and nothing sees, Hz.
     parameters : dict
+        Every value used, SI units.
     road : dict
+        The road's settings.
     realization : dict
         Coordinate classes of the reduction (dynamic, first_order, static, free).
     """
@@ -86,24 +107,36 @@ class LinearResult:
 class SimulationResult:
     """Monte Carlo results of a time-domain simulation (see :func:`simulate`).
 
-    Attributes
+    Parameters
     ----------
-    layout, expression, law, engine : str
+    layout : str
+        Registry name, or the expression of a user's strut.
+    expression : str
+        The strut's network expression.
+    law : str
+        The damping law.
+    engine : str
+        'fast' or 'mujoco'.
     vehicle : str
         The quarter car (registry name) whose ms, mu, kt were used.
     parameters : dict
-        Every value used (SI).
+        Every value used, SI units.
     seeds : list of int
+        The road seeds.
     J : ndarray, (seeds, 3)
-        Per-seed RMS values J1-J3.
-    mean, band : dict
-        Means over seeds, and 5-95 % percentiles of single runs.
+        Per-seed RMS values J1-J3 (m/s^2, m, N).
+    mean : dict
+        Means of J1-J3 over the seeds.
+    band : dict
+        The 5-95 % percentiles of single runs.
     controller_stats : dict
         Damper time fractions, switches per second, RMS jerk.
     growth : float
+        RMS body acceleration of the second half of a run over the first.
     warnings : list of str
+        Step-size and stationarity warnings.
     settings : dict
-        Duration, dt, warm-up, road.
+        Duration, dt, warm-up and road.
     """
 
     layout: str
@@ -133,8 +166,22 @@ class SimulationResult:
                             index=pd.Index(self.seeds, name="seed"))
 
 
-def layout(name_or_expression: str, controlled: str | None = None) -> Layout:
+def layout(name_or_expression: str | Layout, controlled: str | None = None) -> Layout:
     """A registered layout by name, or a layout for a network expression.
+
+    Parameters
+    ----------
+    name_or_expression : str or Layout
+        A registry name ('S4', 'series') or a network expression ('k | (c + b)').
+    controlled : str, optional
+        The damper a semi-active law drives (a direct damper branch between the masses;
+        default: ``c`` when it is one).
+
+    Returns
+    -------
+    Layout
+        The registry entry, or a layout named 'custom' with the element defaults of the
+        entry whose network the expression is.
 
     Examples
     --------
@@ -187,7 +234,22 @@ def _checked_seeds(seeds):
 
 def quarter_car(layout: str | Layout, values: dict | None = None,
                 vehicle: str | None = None) -> quartercar.QuarterCar:
-    """The realized quarter car of a strut (:func:`isdref.quartercar.build`)."""
+    """The realized quarter car of a strut (:func:`isdref.quartercar.build`).
+
+    Parameters
+    ----------
+    layout : str or Layout
+        A registry name, a network expression or a Layout.
+    values : dict, optional
+        Parameter values in SI units (elements, cmin, cmax, ms, mu, kt).
+    vehicle : str, optional
+        The quarter car of the defaults (default: the layout's).
+
+    Returns
+    -------
+    quartercar.QuarterCar
+        The car, realized: its matrices feed every engine.
+    """
     return quartercar.build(_checked_layout(layout), _checked_values(values), vehicle)
 
 
@@ -198,17 +260,20 @@ def linear_rms(layout: str | Layout, values: dict | None = None, road: Road | No
     Parameters
     ----------
     layout : str or Layout
+        A registry name, a network expression or a Layout.
     values : dict, optional
-        Parameter values (SI).
+        Parameter values in SI units.
     road : Road, optional
         Default: grade C at 20 m/s (eq. 14).
     damping : float, optional
-        Fixed value of the controlled damper, N s/m.
+        Fixed value of the controlled damper, N s/m (default: its parameter).
     vehicle : str, optional
+        The quarter car of the defaults (default: the layout's).
 
     Returns
     -------
     LinearResult
+        J1-J3, modes, every value used.
     """
     res = linear.summary(_checked_layout(layout), _checked_values(values), damping,
                          _checked_road(road), vehicle)
@@ -220,30 +285,41 @@ def linear_rms(layout: str | Layout, values: dict | None = None, road: Road | No
 
 
 def simulate(layout: str | Layout, values: dict | None = None, law: str | None = None,
-             seeds=(0,), duration: float = 100.0, dt: float = 1e-3, road: Road | None = None,
-             engine_name: str = "fast", warmup: float = 0.0, vehicle: str | None = None,
-             **options) -> SimulationResult:
+             seeds: Iterable[int] = (0,), duration: float = 100.0, dt: float = 1e-3,
+             road: Road | None = None, engine_name: str = "fast", warmup: float = 0.0,
+             vehicle: str | None = None,
+             **options: object) -> SimulationResult:
     """Simulate a strut with a damping law in the fast engine or in MuJoCo.
 
     Parameters
     ----------
     layout : str or Layout
+        A registry name, a network expression or a Layout.
     values : dict, optional
+        Parameter values in SI units.
     law : str, optional
         One of :data:`isdref.controllers.LAWS` (default: the layout's).
     seeds : sequence of int
         Road seeds (common random numbers).
-    duration, dt, warmup : float
-        Seconds.
+    duration : float
+        Simulated time, s.
+    dt : float
+        RK4 step, s.
     road : Road, optional
+        Default: grade C at 20 m/s (eq. 14).
     engine_name : {'fast', 'mujoco'}
+        The batched compiled RK4 engine or MuJoCo with control callbacks.
+    warmup : float
+        Initial seconds left out of the RMS.
     vehicle : str, optional
-    **options
+        The quarter car of the defaults (default: the layout's).
+    **options : object
         Controller options (v_tol, alpha, s1_loop, update).
 
     Returns
     -------
     SimulationResult
+        Per-seed J1-J3, means, bands, damper statistics.
 
     Examples
     --------
@@ -276,8 +352,23 @@ def simulate(layout: str | Layout, values: dict | None = None, law: str | None =
                              "road": road.to_dict()})
 
 
-def optimize_h2(layout: str | Layout, free, **kwargs):
-    """Exact linear design (:func:`isdref.design.optimize_h2`); returns a DesignResult.
+def optimize_h2(layout: str | Layout, free: list[str], **kwargs: object) -> DesignResult:
+    """Exact linear (H2) design of a strut (:func:`isdref.design.optimize_h2`).
+
+    Parameters
+    ----------
+    layout : str or Layout
+        A registry name, a network expression or a Layout.
+    free : list of str
+        The element values to optimize.
+    **kwargs : object
+        Bounds, objective, values, road, constraints, vehicle, starts, seed (see
+        :func:`isdref.design.optimize_h2`).
+
+    Returns
+    -------
+    design.DesignResult
+        The optimum's values, J1-J3, feasibility, stationarity.
 
     Examples
     --------
@@ -292,8 +383,22 @@ def optimize_h2(layout: str | Layout, free, **kwargs):
 
 
 def optimize_pdd(name: str, algorithm: str = "pio", budget: int = 1500, seed: int = 0,
-                 **problem) -> dict:
+                 **problem: object) -> dict:
     """The paper's design problem (eqs. 22-24) with PIO or DE on simulated PDD runs.
+
+    Parameters
+    ----------
+    name : str
+        One of the paper's semi-active layouts, S1-S4.
+    algorithm : {'pio', 'de'}
+        Pigeon-inspired optimization (eqs. 15-21) or differential evolution.
+    budget : int
+        Objective evaluations.
+    seed : int
+        The optimizer's seed.
+    **problem : object
+        Further :class:`isdref.optimize.DesignProblem` settings (seeds, duration, dt,
+        readings of k1's range and of the tire constraint).
 
     Returns
     -------
@@ -306,6 +411,19 @@ def optimize_pdd(name: str, algorithm: str = "pio", budget: int = 1500, seed: in
 
 
 def write_report(out: str | Path = "report", profile: str = "quick") -> Path:
-    """Write the validation report (see :mod:`isdref.report`); returns its folder."""
+    """Write the validation report (see :mod:`isdref.report`).
+
+    Parameters
+    ----------
+    out : str or Path
+        The output folder (written atomically; never a folder isdref did not write).
+    profile : {'quick', 'full', 'smoke'}
+        Statistics of minutes, of half an hour, or a seconds-long check of the machinery.
+
+    Returns
+    -------
+    Path
+        The report's folder.
+    """
     from . import report as rep
     return rep.write(out, profile)

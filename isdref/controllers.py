@@ -5,7 +5,7 @@ Each law maps measurements of the suspension to a damping coefficient in
 fast engine calls it inside its kernel, the MuJoCo engine calls the very same
 function from its control callback.
 
-Measurements (all SI):
+Measurements (all SI)::
 
     x      suspension deflection z_s - z_u (m)
     v      relative velocity z_s' - z_u' (m/s)
@@ -21,7 +21,7 @@ Laws:
 * passive: c = c_fixed.
 * pdd (power-driven damper, eqs. 9-12): the damper makes the total power
   W_d = v (K x + F_T) + c v^2 as close to zero as its range allows; the
-  transition case v ~ 0 (|v| <= v_tol) with x != 0 gives (cmax + cmin)/2 and is
+  transition case v ~ 0 (abs(v) <= v_tol) with x != 0 gives (cmax + cmin)/2 and is
   checked first (DIGEST section 3).
 * skyhook, two-state (Karnopp, Crosby & Harwood 1974, J. Eng. Ind. 96(2)):
   cmax if vs v > 0 else cmin.

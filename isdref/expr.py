@@ -105,7 +105,7 @@ class _Parser:
         return Element(KIND_OF[name[0]], math.nan, name)
 
 
-def parse(text):
+def parse(text: str) -> Element | Series | Parallel:
     """Parse a network expression into a template (values NaN).
 
     Parameters
@@ -116,6 +116,7 @@ def parse(text):
     Returns
     -------
     Element, Series or Parallel
+        The network, its element values NaN (bind them with :func:`bind`).
 
     Raises
     ------

@@ -157,7 +157,7 @@ def verdict_c5(d):
 
 def spectra_data(seeds=2, duration=200.0, dt=1e-3, road=None, nperseg=8192):
     """Simulated S0 (passive) and S4 (PDD) on the same roads: histories, Welch PSDs
-    and the H1 estimate of the body-acceleration gain |Z_s''/Z_r'|.
+    and the H1 estimate of the body-acceleration gain abs(Z_s''/Z_r').
 
     Returns
     -------

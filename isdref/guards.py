@@ -5,12 +5,12 @@ x' = lambda x one step multiplies x by the stability polynomial
 
     R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24,    z = lambda h,
 
-so a step is *stable* for that mode when |R(z)| <= 1, and its *relative eigenvalue
-error* is eps(z) = |log R(z) - z| / |z| (~ |z|^4 / 120 for small z): the numerical
+so a step is *stable* for that mode when abs(R(z)) <= 1, and its *relative eigenvalue
+error* is eps(z) = abs(log R(z) - z) / abs(z) (~ abs(z)^4 / 120 for small z): the numerical
 mode decays and turns at rate log(R(z)) / h instead of lambda. The guards use the
 modes of the linearized model at every damper setting the law can use:
 
-* |R(z)| > 1 for some mode: refused (:class:`~isdref.errors.NumericalError`);
+* abs(R(z)) > 1 for some mode: refused (:class:`~isdref.errors.NumericalError`);
 * eps(z) > ``ACCURACY_REFUSE`` (1 %): refused -- the fastest mode's frequency and
   damping are off by more than 1 %, and the RMS values with them;
 * eps(z) > ``ACCURACY_WARN`` (0.01 %): allowed, with a warning.
@@ -55,7 +55,7 @@ def rk4_factor(z):
 
 
 def rk4_error(z):
-    """Relative eigenvalue error |log R(z) - z| / |z| of one RK4 step (inf if |R| <= 0)."""
+    """Relative eigenvalue error abs(log R(z) - z) / abs(z) of one RK4 step (inf if R = 0)."""
     z = np.asarray(z, dtype=complex)
     R = rk4_factor(z)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -81,7 +81,7 @@ def step_bounds(lam):
     Returns
     -------
     dict
-        ``stable`` (largest h with |R(lam h)| <= 1), ``accurate`` (largest h with
+        ``stable`` (largest h with abs(R(lam h)) <= 1), ``accurate`` (largest h with
         eps <= ACCURACY_REFUSE) and ``warn`` (eps <= ACCURACY_WARN).
     """
     return {"stable": _largest_step(lam, lambda z: abs(rk4_factor(z)) <= 1.0),

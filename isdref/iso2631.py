@@ -13,7 +13,7 @@ with Q_1 = Q_2 = 1/sqrt(2) (second-order Butterworth band limits). The upward
 step goes from (f_5/f_6)^2 at low frequency (0.5 for W_k) up to 1. An infinite
 parameter removes its term (f_3 = inf: H_t without its zero; f_3 = f_4 = inf:
 no a-v transition; f_5 = f_6 = inf: no upward step). There is no further
-normalisation: ISO 2631-1 Tables 3 and 4 list 1000 |H_h H_l H_t H_s| at the
+normalisation: ISO 2631-1 Tables 3 and 4 list 1000 abs(H_h H_l H_t H_s) at the
 nominal one-third-octave centre frequencies.
 
 Weightings (ISO 2631-1:1997 clause 6.4, Tables 1-4): W_k (z axis on the seat,
@@ -187,7 +187,7 @@ def weighting_response(name: str, f_hz: ArrayLike) -> np.ndarray | complex:
 
 
 def weighting_gain(name: str, f_hz: ArrayLike) -> np.ndarray | float:
-    """Weighting factor |W(j 2 pi f)| of ISO 2631-1 Annex A.
+    """Weighting factor abs(W(j 2 pi f)) of ISO 2631-1 Annex A.
 
     Parameters
     ----------
@@ -331,7 +331,7 @@ def weighted_signal(name: str, a: ArrayLike, dt: float) -> np.ndarray:
     minus its part removed by the end correction; there is no frequency
     warping (bilinear transform: gain error 3.4 % at 80 Hz for W_k at 1 kHz),
     no hold droop or half-sample delay (zero-order hold: 1.1 %). Measured at
-    1 kHz sampling, 0.1-80 Hz: complex error |W_d/W - 1| <= 1.1e-4 for W_k,
+    1 kHz sampling, 0.1-80 Hz: complex error abs(W_d/W - 1) <= 1.1e-4 for W_k,
     W_d, W_c, W_e; <= 7e-4 for W_j; W_f (0.02-4 Hz) <= 4e-7
     (``tests/test_iso2631.py``); at 512 Hz sampling 2.5e-3 (W_j 1.3e-2). The
     filter starts from rest (zero state); the transient of the 0.4 Hz band

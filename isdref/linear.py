@@ -220,7 +220,7 @@ def stationary_rms(car, c, road):
 
 
 def power_of_two(B):
-    """The exponent e with max |B| / 2^e in [0.5, 1) (0 for B = 0): scaling by 2^-e is
+    """The exponent e with max(abs(B)) / 2^e in [0.5, 1) (0 for B = 0): scaling by 2^-e is
     exact and keeps a covariance solve away from overflow and underflow."""
     peak = float(np.max(np.abs(B))) if np.size(B) else 0.0
     return int(np.frexp(peak)[1]) if peak > 0 and math.isfinite(peak) else 0

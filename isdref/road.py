@@ -59,9 +59,9 @@ class Road:
     speed : float
         Vehicle speed u in m/s.
     cutoff_coeff : float
-        omega_c / u in 1/m.
+        The ratio omega_c / u in 1/m.
     gain_coeff : float
-        g / sqrt(Gq u) in 1/m.
+        The ratio g / sqrt(Gq u) in 1/m.
     gq : float or None
         Road roughness coefficient Gq(n0) in m^3, overriding the grade's.
     kind : {'filtered', 'white-velocity'}

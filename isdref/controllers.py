@@ -38,12 +38,25 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from enum import IntEnum
 
 import numpy as np
 
 from ._jit import njit
 from .errors import IsdrefError
 
+class Slot(IntEnum):
+    """Slots of :meth:`Controller.as_array`, the law's parameters in compiled code."""
+
+    CMIN = 0            # N s/m
+    CMAX = 1            # N s/m
+    C_FIXED = 2         # N s/m, the passive law's
+    V_TOL = 3           # m/s, PDD's transition band
+    ALPHA = 4           # rad/s, SH-ADD's cross-over
+
+
+N_SLOTS = len(Slot)
+CMIN, CMAX, C_FIXED, V_TOL, ALPHA = (int(s) for s in Slot)
 LAWS = ("passive", "pdd", "skyhook", "groundhook", "add", "sh-add")
 PASSIVE, PDD, SKYHOOK, GROUNDHOOK, ADD, SH_ADD = range(len(LAWS))
 S1_LOOP = ("exact", "lagged")       # S1 algebraic loop: solved exactly / last-step acceleration
@@ -149,8 +162,11 @@ class Controller:
         return LAWS.index(self.law)
 
     def as_array(self):
-        """[cmin, cmax, c_fixed, v_tol, alpha] for the compiled kernels."""
-        return np.array([self.cmin, self.cmax, self.c_fixed, self.v_tol, self.alpha])
+        """The parameters in the order of :class:`Slot`, for the compiled kernels."""
+        out = np.empty(N_SLOTS)
+        out[[CMIN, CMAX, C_FIXED, V_TOL, ALPHA]] = (self.cmin, self.cmax, self.c_fixed,
+                                                    self.v_tol, self.alpha)
+        return out
 
     def __call__(self, x, v, vs, vu, f0, slope, acc):
         """Damping coefficient in N s/m for one set of measurements."""

@@ -31,6 +31,8 @@ import numpy as np
 
 from ._jit import njit
 from . import controllers, guards, kernelgen, quartercar
+from .controllers import ALPHA, C_FIXED, CMAX, CMIN, V_TOL
+from .quartercar import BODY_ACC, F_REST, TIRE_LOAD, TRAVEL, V, VS, VU
 from .errors import IsdrefError, NumericalError
 from .road import Road, RoadStream
 
@@ -56,7 +58,7 @@ class Packed:
     ----------
     A : (P, n, n)
     br, bu : (P, n)
-    Cm : (P, 7, n)
+    Cm : (P, N_ROWS, n)
     dr, du : (P, 7)
     t : (P, n)       state of a rigid translation by 1 m (the initial state per metre)
     npos : int       index of the first velocity state (z_s') in every car's layout
@@ -87,7 +89,8 @@ def pack(cars):
     NPOS, n = max(npos), max(npos) + max(nvel)
     P = len(cars)
     A, br, bu = np.zeros((P, n, n)), np.zeros((P, n)), np.zeros((P, n))
-    Cm, dr, du, t = np.zeros((P, 7, n)), np.zeros((P, 7)), np.zeros((P, 7)), np.zeros((P, n))
+    nr = quartercar.N_ROWS
+    Cm, dr, du, t = np.zeros((P, nr, n)), np.zeros((P, nr)), np.zeros((P, nr)), np.zeros((P, n))
     for i, car in enumerate(cars):
         idx = np.r_[np.arange(npos[i]), NPOS + np.arange(nvel[i])]
         A[i][np.ix_(idx, idx)] = car.real.A                           # eq. 1
@@ -114,18 +117,18 @@ def _damping(p, Cm, dr, du, n, x, zr, c_last, law, cp, lagged):
     f_rest = C x + d_r z_r + d_u u; `lagged` evaluates the last term at the last
     command (S1's algebraic loop, DIGEST section 3). Returns (c, v, acc at u = 0).
     """
-    v = _row(Cm, p, 3, x, n)
-    acc0 = _row(Cm, p, 0, x, n) + dr[p, 0] * zr
-    f0 = _row(Cm, p, 6, x, n) + dr[p, 6] * zr           # K x + F_T at c = 0 (eq. 12)
-    acc_meas = acc0 + du[p, 0] * c_last * v
+    v = _row(Cm, p, V, x, n)
+    acc0 = _row(Cm, p, BODY_ACC, x, n) + dr[p, BODY_ACC] * zr
+    f0 = _row(Cm, p, F_REST, x, n) + dr[p, F_REST] * zr   # K x + F_T at c = 0 (eq. 12)
+    acc_meas = acc0 + du[p, BODY_ACC] * c_last * v
     if lagged:
-        f0 = f0 + du[p, 6] * c_last * v
+        f0 = f0 + du[p, F_REST] * c_last * v
         slope = 1.0
     else:
-        slope = 1.0 + du[p, 6]
-    c = controllers.command(law, cp[p, 0], cp[p, 1], cp[p, 2], cp[p, 3], cp[p, 4],
-                            _row(Cm, p, 1, x, n), v, _row(Cm, p, 4, x, n),
-                            _row(Cm, p, 5, x, n), f0, slope, acc_meas)
+        slope = 1.0 + du[p, F_REST]
+    c = controllers.command(law, cp[p, CMIN], cp[p, CMAX], cp[p, C_FIXED], cp[p, V_TOL],
+                            cp[p, ALPHA], _row(Cm, p, TRAVEL, x, n), v, _row(Cm, p, VS, x, n),
+                            _row(Cm, p, VU, x, n), f0, slope, acc_meas)
     return c, v, acc0
 
 
@@ -197,7 +200,7 @@ def metrics_from_history(hist, dt, cmin, cmax, first, start, stop, sums, counts,
     store_metrics(m, sums, counts, acc_prev, regime, 0)
 
 
-_ROWS = (1, 3, 4, 5, 2)    # MEASURES rows the kernel evaluates: travel, v, vs, vu, tire
+_ROWS = (TRAVEL, V, VS, VU, TIRE_LOAD)     # the measurement rows the kernel evaluates
 
 
 def table(pk, cp, S):
@@ -224,8 +227,8 @@ def table(pk, cp, S):
     rU = np.flatnonzero(np.any(pk.bu != 0.0, axis=0))
     pattern = kernelgen.layout(nzA, rB, rU, nzM, n, pk.npos)
     blocks = [pk.A[:, nzA[:, 0], nzA[:, 1]], pk.br[:, rB], pk.bu[:, rU],
-              M[:, nzM[:, 0], nzM[:, 1]], pk.dr[:, 2:3], pk.ms[:, None], pk.du[:, 0:1],
-              pk.du[:, 6:7], cp]
+              M[:, nzM[:, 0], nzM[:, 1]], pk.dr[:, [TIRE_LOAD]], pk.ms[:, None],
+              pk.du[:, [BODY_ACC]], pk.du[:, [F_REST]], cp]
     per_set = np.hstack([b.reshape(P, -1) for b in blocks])                 # (P, rows)
     v = np.ascontiguousarray(np.repeat(per_set, S, axis=0).T)
     return pattern, v, np.tile(np.arange(S, dtype=np.int64), P)

@@ -28,6 +28,7 @@ import re
 import sys
 
 from . import _jit
+from .controllers import ALPHA, C_FIXED, CMAX, CMIN, N_SLOTS, V_TOL
 
 _TEMPLATE = '''"""isdref generated kernel (isdref.kernelgen); pattern {key}."""
 import numpy as np
@@ -61,7 +62,7 @@ def run_chunk(v, seed, lagged, per_step, z, dt, k0, warm, X, c_last, acc_prev, r
 {load}
         cl = c_last[r]
         met = load_metrics(sums, counts, acc_prev, regime, r)
-        cmin, cmax = p[{i_cp}], p[{i_cp1}]
+        cmin, cmax = p[{i_cmin}], p[{i_cmax}]
         ctol = 1e-9 * max(cmax, 1.0)                      # as engine.metrics_from_history
         for j in range(m):
             k = k0 + j
@@ -125,9 +126,9 @@ def _source(key, pattern, law):
         "            slope = 1.0",
         "        else:",
         f"            slope = 1.0 + v[{o['du_rest']}, r]",
-        f"        c = controllers.command(LAW, v[{o['cp']}, r], v[{o['cp'] + 1}, r], "
-        f"v[{o['cp'] + 2}, r], v[{o['cp'] + 3}, r], v[{o['cp'] + 4}, r], trav, vel, vs, vu, "
-        f"f0, slope, acc0 + v[{o['du_acc']}, r] * c_last * vel)",
+        "        c = controllers.command(LAW, "
+        + ", ".join(f"v[{o['cp'] + slot}, r]" for slot in (CMIN, CMAX, C_FIXED, V_TOL, ALPHA))
+        + f", trav, vel, vs, vu, f0, slope, acc0 + v[{o['du_acc']}, r] * c_last * vel)",
         "    u = c * vel",
     ]
     for i in pattern["rU"]:
@@ -155,7 +156,8 @@ def _source(key, pattern, law):
         rhs="\n".join(lines),
         load="\n".join(f"        x{i} = X[{i}, r]" for i in range(n)),
         store="\n".join(f"        X[{i}, r] = x{i}" for i in range(n)),
-        k1=ks["a"], k2=ks["b"], k3=ks["e"], k4=ks["f"], i_cp=o["cp"], i_cp1=o["cp"] + 1,
+        k1=ks["a"], k2=ks["b"], k3=ks["e"], k4=ks["f"], i_cmin=o["cp"] + CMIN,
+        i_cmax=o["cp"] + CMAX,
         alive=" and ".join(f"abs(x{i}) <= BLOW_UP" for i in range(n)), update=update, **step)
     head, rhs_and_rest = text.split("def _rhs(", 1)
     rhs, rest = rhs_and_rest.split("@njit", 1)
@@ -185,7 +187,7 @@ def layout(A_nz, rB, rU, M_nz, n, i_acc):
     """
     offsets, k = {}, 0
     for name, size in (("A", len(A_nz)), ("br", len(rB)), ("bu", len(rU)), ("M", len(M_nz)),
-                       ("dtire", 1), ("ms", 1), ("du_acc", 1), ("du_rest", 1), ("cp", 5)):
+                       ("dtire", 1), ("ms", 1), ("du_acc", 1), ("du_rest", 1), ("cp", N_SLOTS)):
         offsets[name] = k
         k += size
     return {"A": [tuple(map(int, a)) for a in A_nz], "rB": [int(i) for i in rB],

@@ -24,6 +24,8 @@ import numpy as np
 
 from ._jit import njit
 from . import controllers, engine, mjcf
+from .controllers import N_SLOTS
+from .quartercar import N_ROWS
 from .errors import IsdrefError, NumericalError
 
 SENSORS = ("body_acc", "travel", "tire_load")
@@ -63,10 +65,11 @@ def _reset(model, data, lay, z0):
     data.ctrl[0] = z0
 
 
-# layout of the control context (one float64 array, so the compiled callback takes
-# few arguments): header, then the packed model, then the state map
-_N, _NJ, _LAW, _LAGGED, _PER_STEP, _DT, _C_LAST, _STAGE, _C1, _STEP = range(10)
-_HEADER = 10
+# the control context: one float64 array (so the compiled callback takes few arguments), a
+# header of named slots, then named blocks, each starting where its header slot says
+(_N, _NJ, _LAW, _LAGGED, _PER_STEP, _DT, _C_LAST, _STAGE, _C1, _STEP, _O_CP, _O_CM, _O_DR,
+ _O_DU, _O_S, _O_END) = range(16)
+_HEADER = 16
 
 
 def _context(lay, ctrl, dt):
@@ -77,9 +80,19 @@ def _context(lay, ctrl, dt):
     head[_LAGGED], head[_PER_STEP] = ctrl.s1_loop == "lagged", ctrl.update == "step"
     head[_DT] = dt
     head[_C_LAST] = head[_C1] = ctrl.c_fixed if ctrl.law == "passive" else ctrl.cmin
-    parts = [head, ctrl.as_array(), pk.Cm.ravel(), pk.dr.ravel(), pk.du.ravel(),
-             lay.to_state.ravel()]
-    return np.concatenate([np.asarray(x, dtype=float) for x in parts])
+    blocks = [ctrl.as_array(), pk.Cm, pk.dr, pk.du, lay.to_state]
+    start = _HEADER
+    for slot, block in zip((_O_CP, _O_CM, _O_DR, _O_DU, _O_S), blocks):
+        head[slot] = start
+        start += np.size(block)
+    head[_O_END] = start
+    return np.concatenate([head] + [np.asarray(b, dtype=float).ravel() for b in blocks])
+
+
+@njit(cache=True, inline="always")
+def _block(ctx, slot, next_slot):
+    """The context's block that starts at header[slot] and ends where the next begins."""
+    return ctx[int(ctx[slot]):int(ctx[next_slot])]
 
 
 @njit(cache=True)
@@ -91,14 +104,11 @@ def _control(ctx, z, c_rec, qpos, qvel, t, ctrl, q0, u0):
     first-stage command of each step in c_rec.
     """
     n, nj = int(ctx[_N]), int(ctx[_NJ])
-    o = _HEADER
-    cp = ctx[o:o + 5].reshape((1, 5))
-    o += 5
-    Cm = ctx[o:o + 7 * n].reshape((1, 7, n))
-    o += 7 * n
-    dr, du = ctx[o:o + 7].reshape((1, 7)), ctx[o + 7:o + 14].reshape((1, 7))
-    o += 14
-    S = ctx[o:o + 2 * n * nj].reshape((n, 2 * nj))
+    cp = _block(ctx, _O_CP, _O_CM).reshape((1, N_SLOTS))
+    Cm = _block(ctx, _O_CM, _O_DR).reshape((1, N_ROWS, n))
+    dr = _block(ctx, _O_DR, _O_DU).reshape((1, N_ROWS))
+    du = _block(ctx, _O_DU, _O_S).reshape((1, N_ROWS))
+    S = _block(ctx, _O_S, _O_END).reshape((n, 2 * nj))
     dt = ctx[_DT]
     u = t / dt
     k = min(max(int(math.floor(u + 1e-9)), 0), z.shape[0] - 2)

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from enum import IntEnum
 
 import numpy as np
 
@@ -28,8 +29,25 @@ from .errors import IsdrefError
 VEHICLE_PARAMS = registry.VEHICLE_PARAMS
 OUTPUTS = ("body_acc", "travel", "tire_load")
 OUTPUT_UNITS = {"body_acc": "m/s^2", "travel": "m", "tire_load": "N"}
-# rows of QuarterCar.measure: the three outputs and what the damping laws read
-MEASURES = OUTPUTS + ("v", "vs", "vu", "f_rest")
+
+
+class Row(IntEnum):
+    """Rows of :meth:`QuarterCar.measure` (and of every corner's measurement rows): the
+    three outputs of J1-J3 and what the damping laws read. Compiled code uses the
+    module-level integers below, which numba folds to constants."""
+
+    BODY_ACC = 0        # z_s'' (m/s^2)
+    TRAVEL = 1          # z_s - z_u (m)
+    TIRE_LOAD = 2       # kt (z_u - z_r) (N)
+    V = 3               # z_s' - z_u' (m/s)
+    VS = 4              # z_s' (m/s)
+    VU = 5              # z_u' (m/s)
+    F_REST = 6          # force of the strut without the controlled damper (N)
+
+
+MEASURES = tuple(r.name.lower() for r in Row)
+N_ROWS = len(Row)
+BODY_ACC, TRAVEL, TIRE_LOAD, V, VS, VU, F_REST = (int(r) for r in Row)
 
 
 def check_params(layout, values, vehicle=None):
@@ -129,8 +147,8 @@ class QuarterCar:
 
         Returns
         -------
-        Cm : ndarray, (7, n)
-        Dm : ndarray, (7, 2)
+        Cm : ndarray, (N_ROWS, n)
+        Dm : ndarray, (N_ROWS, 2)
             body_acc = z_s'' (m/s^2), travel = z_s - z_u (m), tire_load =
             kt (z_u - z_r) (N), v = z_s' - z_u', vs = z_s', vu = z_u' (m/s) and
             f_rest (N), the force of the strut without the controlled damper on
@@ -138,13 +156,15 @@ class QuarterCar:
         """
         r = self.real
         kt, ms = self.params["kt"], self.params["ms"]
-        Cm, Dm = np.zeros((7, r.n), dtype=r.A.dtype), np.zeros((7, 2), dtype=r.A.dtype)
-        Cm[0], Dm[0] = r.acc[0], r.acc_u[0]
-        Cm[1] = r.node_pos[0] - r.node_pos[1]
-        Cm[2], Dm[2, 0] = kt * r.node_pos[1], -kt
-        Cm[3] = r.node_vel[0] - r.node_vel[1]
-        Cm[4], Cm[5] = r.node_vel[0], r.node_vel[1]
-        Cm[6], Dm[6] = -ms * r.acc[0], -ms * r.acc_u[0] - np.array([0.0, 1.0])
+        Cm = np.zeros((N_ROWS, r.n), dtype=r.A.dtype)
+        Dm = np.zeros((N_ROWS, 2), dtype=r.A.dtype)
+        Cm[Row.BODY_ACC], Dm[Row.BODY_ACC] = r.acc[0], r.acc_u[0]
+        Cm[Row.TRAVEL] = r.node_pos[0] - r.node_pos[1]
+        Cm[Row.TIRE_LOAD], Dm[Row.TIRE_LOAD, 0] = kt * r.node_pos[1], -kt
+        Cm[Row.V] = r.node_vel[0] - r.node_vel[1]
+        Cm[Row.VS], Cm[Row.VU] = r.node_vel[0], r.node_vel[1]
+        Cm[Row.F_REST] = -ms * r.acc[0]
+        Dm[Row.F_REST] = -ms * r.acc_u[0] - np.array([0.0, 1.0])
         return Cm, Dm
 
     def perturbed(self, changes):
@@ -164,15 +184,16 @@ class QuarterCar:
     def dynamics(self, c):
         """x' = A x + B z_r with the controlled damper fixed at `c` N s/m (eq. 1)."""
         Cm, _ = self.measure()
-        A = self.real.A + c * np.outer(self.real.B[:, 1], Cm[3])          # u = c v
+        A = self.real.A + c * np.outer(self.real.B[:, 1], Cm[Row.V])      # u = c v
         return A, self.real.B[:, :1].copy()
 
     def output_matrices(self, c):
         """Outputs y = Cy x + Dy z_r (body acceleration, working space, tire load: the
         quantities of J1, J2, J3, eqs. 22-23) with the damper fixed at `c`."""
         Cm, Dm = self.measure()
-        Cy = Cm[:3] + c * np.outer(Dm[:3, 1], Cm[3])
-        return Cy, Dm[:3, :1].copy()
+        outputs = slice(Row.BODY_ACC, Row.TIRE_LOAD + 1)
+        Cy = Cm[outputs] + c * np.outer(Dm[outputs, 1], Cm[Row.V])
+        return Cy, Dm[outputs, :1].copy()
 
 
 def mechanism(edges, n_nodes, p):

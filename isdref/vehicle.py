@@ -41,6 +41,7 @@ import numpy as np
 
 from . import networks, realize, registry
 from .errors import IsdrefError
+from .quartercar import N_ROWS, OUTPUTS, Row
 
 CORNERS = {"half": ("F", "R"), "full": ("FL", "FR", "RL", "RR")}
 COORDS = {"half": ("z", "theta"), "full": ("z", "theta", "phi")}
@@ -403,25 +404,25 @@ class VehicleModel:
 
         Returns
         -------
-        Cm : ndarray, (nc, 7, n)
-        Dm : ndarray, (nc, 7, 2 nc)
+        Cm : ndarray, (nc, N_ROWS, n)
+        Dm : ndarray, (nc, N_ROWS, 2 nc)
             body_acc (of the body point), travel, tire_load, v, vs, vu and f_rest.
         """
         r, nc, nb = self.real, self.nc, len(self.vehicle.coords)
-        Cm = np.zeros((nc, 7, r.n))
-        Dm = np.zeros((nc, 7, 2 * nc))
+        Cm = np.zeros((nc, N_ROWS, r.n))
+        Dm = np.zeros((nc, N_ROWS, 2 * nc))
         for i, c in enumerate(self.vehicle.corners):
             row = self.body_row(c.x, c.y)
             w = nb + i                                           # the wheel's coordinate
-            Cm[i, 0], Dm[i, 0] = row @ r.acc[:nb], row @ r.acc_u[:nb]
-            Cm[i, 1] = r.node_pos[i] - r.node_pos[nc + i]
-            Cm[i, 2], Dm[i, 2, i] = c.kt * r.node_pos[nc + i], -c.kt
-            Cm[i, 3] = r.node_vel[i] - r.node_vel[nc + i]
-            Cm[i, 4], Cm[i, 5] = r.node_vel[i], r.node_vel[nc + i]
-            Cm[i, 6] = c.mu * r.acc[w] + c.kt * r.node_pos[nc + i]
-            Dm[i, 6] = c.mu * r.acc_u[w]
-            Dm[i, 6, i] -= c.kt
-            Dm[i, 6, nc + i] -= 1.0
+            Cm[i, Row.BODY_ACC], Dm[i, Row.BODY_ACC] = row @ r.acc[:nb], row @ r.acc_u[:nb]
+            Cm[i, Row.TRAVEL] = r.node_pos[i] - r.node_pos[nc + i]
+            Cm[i, Row.TIRE_LOAD], Dm[i, Row.TIRE_LOAD, i] = c.kt * r.node_pos[nc + i], -c.kt
+            Cm[i, Row.V] = r.node_vel[i] - r.node_vel[nc + i]
+            Cm[i, Row.VS], Cm[i, Row.VU] = r.node_vel[i], r.node_vel[nc + i]
+            Cm[i, Row.F_REST] = c.mu * r.acc[w] + c.kt * r.node_pos[nc + i]
+            Dm[i, Row.F_REST] = c.mu * r.acc_u[w]
+            Dm[i, Row.F_REST, i] -= c.kt
+            Dm[i, Row.F_REST, nc + i] -= 1.0
         return Cm, Dm
 
     def body_rows(self):
@@ -446,8 +447,9 @@ class VehicleModel:
         Cm, Dm = self.corner_rows()
         Cb, Db = self.body_rows()
         nc, n = self.nc, self.real.n
-        C = np.vstack([Cm[:, :3].reshape(-1, n), Cb])
-        D = np.vstack([Dm[:, :3].reshape(-1, 2 * nc), Db])
+        outputs = slice(Row.BODY_ACC, Row.TIRE_LOAD + 1)         # per corner: J1-J3's rows
+        C = np.vstack([Cm[:, outputs].reshape(-1, n), Cb])
+        D = np.vstack([Dm[:, outputs].reshape(-1, 2 * nc), Db])
         return C, D[:, :nc], D[:, nc:]
 
     def closed(self, c):
@@ -455,14 +457,13 @@ class VehicleModel:
         c_i v_i; outputs as :meth:`output_matrices`."""
         Cm, _ = self.corner_rows()
         nc = self.nc
-        K = np.asarray(c, dtype=float)[:, None] * Cm[:, 3]            # u = diag(c) v
+        K = np.asarray(c, dtype=float)[:, None] * Cm[:, Row.V]        # u = diag(c) v
         C, Dr, Du = self.output_matrices()
         return self.real.A + self.real.B[:, nc:] @ K, self.real.B[:, :nc], C + Du @ K, Dr
 
     def output_names(self):
         """Names of the rows of :meth:`closed`."""
-        out = [f"{q}_{c.name}" for c in self.vehicle.corners
-               for q in ("body_acc", "travel", "tire_load")]
+        out = [f"{q}_{c.name}" for c in self.vehicle.corners for q in OUTPUTS]
         return out + [f"{q}_acc" for q in ("heave", "pitch", "roll")[:len(self.vehicle.coords)]
                       ] + ["seat_acc"]
 

@@ -33,6 +33,8 @@ from mujoco import rollout
 
 from ._jit import njit
 from . import controllers, guards, iso2631, mjengine, vehiclelinear, vehiclemjcf
+from .controllers import ALPHA, C_FIXED, CMAX, CMIN, N_SLOTS, V_TOL
+from .quartercar import BODY_ACC, F_REST, N_ROWS, TRAVEL, V, VS, VU
 from .errors import IsdrefError, NumericalError
 from .vehicle import TRACKS, VehicleModel, build, bump, delay_samples, track_paths
 from .vehiclelinear import weighted_outputs
@@ -49,8 +51,8 @@ class Setup:
     ----------
     model : vehicle.VehicleModel
     law : str
-    cp : ndarray, (nc, 5)
-        Per corner [cmin, cmax, c_fixed, v_tol, alpha].
+    cp : ndarray, (nc, N_SLOTS)
+        Per corner, the law's parameters in the order of :class:`isdref.controllers.Slot`.
     lagged, per_step : bool
     dt : float
     Cm, Dm : ndarray
@@ -172,19 +174,20 @@ def corner_commands(Cm, Dm, x, zr, c_last, law, cp, lagged, c_out, v_out):
     (module docstring); writes c_out and the relative velocities v_out (m/s)."""
     nc = Cm.shape[0]
     for i in range(nc):
-        v_out[i] = _dot(Cm, i, 3, x)
+        v_out[i] = _dot(Cm, i, V, x)
     for i in range(nc):
-        acc = _dot(Cm, i, 0, x) + _dot(Dm, i, 0, zr)
-        f0 = _dot(Cm, i, 6, x) + _dot(Dm, i, 6, zr)      # the rest of the strut (eq. 12)
+        acc = _dot(Cm, i, BODY_ACC, x) + _dot(Dm, i, BODY_ACC, zr)
+        f0 = _dot(Cm, i, F_REST, x) + _dot(Dm, i, F_REST, zr)   # the rest of the strut (eq. 12)
         for j in range(nc):
             u = c_last[j] * v_out[j]
-            acc += Dm[i, 0, nc + j] * u
+            acc += Dm[i, BODY_ACC, nc + j] * u
             if j != i or lagged:
-                f0 += Dm[i, 6, nc + j] * u
-        slope = 1.0 if lagged else 1.0 + Dm[i, 6, nc + i]
-        c_out[i] = controllers.command(law, cp[i, 0], cp[i, 1], cp[i, 2], cp[i, 3], cp[i, 4],
-                                       _dot(Cm, i, 1, x), v_out[i], _dot(Cm, i, 4, x),
-                                       _dot(Cm, i, 5, x), f0, slope, acc)
+                f0 += Dm[i, F_REST, nc + j] * u
+        slope = 1.0 if lagged else 1.0 + Dm[i, F_REST, nc + i]
+        c_out[i] = controllers.command(law, cp[i, CMIN], cp[i, CMAX], cp[i, C_FIXED],
+                                       cp[i, V_TOL], cp[i, ALPHA], _dot(Cm, i, TRAVEL, x),
+                                       v_out[i], _dot(Cm, i, VS, x), _dot(Cm, i, VU, x), f0,
+                                       slope, acc)
 
 
 @njit(cache=True)
@@ -209,7 +212,7 @@ def _rk4(A, B, Cm, Dm, paths, track, shift, dt, n_steps, law, cp, lagged, per_st
                 for i in range(nc):
                     s_v = 0.0
                     for j in range(n):
-                        s_v += Cm[i, 3, j] * xs[j]
+                        s_v += Cm[i, V, j] * xs[j]
                     v[i], c[i] = s_v, c1[i]
             else:
                 corner_commands(Cm, Dm, xs, zr, c_last, law, cp, lagged, c, v)
@@ -248,7 +251,7 @@ def _shift(su):
 
 
 def _initial_commands(su):
-    return su.cp[:, 2].copy() if su.law == "passive" else su.cp[:, 0].copy()
+    return su.cp[:, C_FIXED].copy() if su.law == "passive" else su.cp[:, CMIN].copy()
 
 
 @dataclass
@@ -282,7 +285,7 @@ class Run:
         ndarray, (n_out, N)
         """
         C, Dr, Du = self.su.model.output_matrices()
-        v = self.x @ self.su.Cm[:, 3].T                                 # (N, nc)
+        v = self.x @ self.su.Cm[:, V].T                                 # (N, nc)
         return C @ self.x.T + Dr @ self.zr.T + Du @ (self.c * v).T
 
 
@@ -318,8 +321,12 @@ def simulate(su, paths):
 # header of the callback's work array (one float64 array: the compiled call's dispatch
 # cost grows with its number of arguments, and the callback runs at every RK4 stage)
 (_N, _NJ, _NC, _LAW, _LAGGED, _PER_STEP, _DT, _STAGE, _STEP, _NT, _LEN, _O_PATHS,
- _O_REC, _NREC) = range(14)
-_HEADER = 14
+ _O_REC, _NREC, _O_CP, _O_CM, _O_DM, _O_S, _O_TRACK, _O_SHIFT, _O_CLAST, _O_C1, _O_X, _O_ZR,
+ _O_C, _O_V, _O_END) = range(27)
+_HEADER = 27
+# the work array's blocks after the header, in order: their header slot holds where each starts
+_BLOCKS = (_O_CP, _O_CM, _O_DM, _O_S, _O_TRACK, _O_SHIFT, _O_CLAST, _O_C1, _O_X, _O_ZR, _O_C,
+           _O_V)
 
 
 def _work(su, vlay, paths, n_steps):
@@ -332,13 +339,24 @@ def _work(su, vlay, paths, n_steps):
     head[_LAW] = controllers.LAWS.index(su.law)
     head[_LAGGED], head[_PER_STEP], head[_DT] = su.lagged, su.per_step, su.dt
     c0 = _initial_commands(su)
-    parts = [head, su.cp, su.Cm, su.Dm, vlay.jm.to_state, su.track.astype(float), _shift(su),
-             c0, c0, np.zeros(r.n + 3 * nc)]
-    fixed = np.concatenate([np.asarray(p, dtype=float).ravel() for p in parts])
+    blocks = [su.cp, su.Cm, su.Dm, vlay.jm.to_state, su.track.astype(float), _shift(su), c0,
+              c0, np.zeros(r.n), np.zeros(nc), np.zeros(nc), np.zeros(nc)]
+    start = _HEADER
+    for slot, block in zip(_BLOCKS, blocks):
+        head[slot] = start
+        start += np.size(block)
+    head[_O_END] = start
+    fixed = np.concatenate([head] + [np.asarray(b, dtype=float).ravel() for b in blocks])
     work = np.concatenate([fixed, np.ravel(paths), np.zeros(n_steps * (r.n + 2 * nc))])
     work[_NT], work[_LEN] = paths.shape
     work[_O_PATHS], work[_O_REC], work[_NREC] = len(fixed), len(fixed) + paths.size, n_steps
     return work
+
+
+@njit(cache=True, inline="always")
+def _block(w, slot, next_slot):
+    """The work array's block that starts at header[slot] and ends where the next begins."""
+    return w[int(w[slot]):int(w[next_slot])]
 
 
 @njit(cache=True)
@@ -347,20 +365,14 @@ def _control(w, qpos, qvel, ctrl, t):
     corner laws; ctrl = [z_r, c] per corner. Records [x, z_r, c] at each step's first
     stage."""
     n, nj, nc = int(w[_N]), int(w[_NJ]), int(w[_NC])
-    o = _HEADER
-    cp = w[o:o + 5 * nc].reshape((nc, 5))
-    o += 5 * nc
-    Cm = w[o:o + 7 * nc * n].reshape((nc, 7, n))
-    o += 7 * nc * n
-    Dm = w[o:o + 14 * nc * nc].reshape((nc, 7, 2 * nc))
-    o += 14 * nc * nc
-    S = w[o:o + 2 * n * nj].reshape((n, 2 * nj))
-    o += 2 * n * nj
-    track, shift = w[o:o + nc], w[o + nc:o + 2 * nc]
-    c_last, c1 = w[o + 2 * nc:o + 3 * nc], w[o + 3 * nc:o + 4 * nc]
-    o += 4 * nc
-    x, zr, c, v = w[o:o + n], w[o + n:o + n + nc], w[o + n + nc:o + n + 2 * nc], \
-        w[o + n + 2 * nc:o + n + 3 * nc]
+    cp = _block(w, _O_CP, _O_CM).reshape((nc, N_SLOTS))
+    Cm = _block(w, _O_CM, _O_DM).reshape((nc, N_ROWS, n))
+    Dm = _block(w, _O_DM, _O_S).reshape((nc, N_ROWS, 2 * nc))
+    S = _block(w, _O_S, _O_TRACK).reshape((n, 2 * nj))
+    track, shift = _block(w, _O_TRACK, _O_SHIFT), _block(w, _O_SHIFT, _O_CLAST)
+    c_last, c1 = _block(w, _O_CLAST, _O_C1), _block(w, _O_C1, _O_X)
+    x, zr = _block(w, _O_X, _O_ZR), _block(w, _O_ZR, _O_C)
+    c, v = _block(w, _O_C, _O_V), _block(w, _O_V, _O_END)
     o_p, length = int(w[_O_PATHS]), int(w[_LEN])
     paths = w[o_p:o_p + int(w[_NT]) * length].reshape((int(w[_NT]), length))
     u = t / w[_DT]

@@ -217,3 +217,22 @@ def test_complex_step_through_perturbed_measure_and_dynamics():
     np.testing.assert_allclose(A.imag / h, [[0, 0, 0, 0], [0, 0, 0, 0],
                                             [-1 / MS, 1 / MS, 0, 0], [1 / MU, -1 / MU, 0, 0]],
                                rtol=1e-12, atol=1e-15)
+
+
+def test_rows_and_slots_are_named_not_counted():
+    # measurement rows and controller slots by name (quartercar.Row, controllers.Slot);
+    # compiled contexts sliced by the offsets their headers name, never by hand-counted sums
+    import re
+    from pathlib import Path
+
+    from isdref import controllers
+    assert quartercar.MEASURES == ("body_acc", "travel", "tire_load", "v", "vs", "vu", "f_rest")
+    assert [int(r) for r in quartercar.Row] == list(range(quartercar.N_ROWS))
+    ctrl = controllers.Controller("pdd", 500.0, 8000.0, 1000.0, 1e-6, 9.4)
+    assert ctrl.as_array()[controllers.Slot.CMAX] == 8000.0
+    assert ctrl.as_array()[controllers.Slot.ALPHA] == 9.4
+    package = Path(quartercar.__file__).parent
+    counted = re.compile(r"Cm\[[^]]*\b[0-6]\b|\bo \+= ")
+    offenders = [f"{p.name}:{i}" for p in package.glob("*.py")
+                 for i, line in enumerate(p.read_text().splitlines(), 1) if counted.search(line)]
+    assert not offenders

@@ -194,6 +194,15 @@ class _Point:
         return iter((self[0], self[1]))
 
 
+def _contiguous(jac):
+    """A gradient callback whose result is a C-contiguous float64 array: scipy 1.17.1's
+    SLSQP silently returns a wrong optimum for a non-contiguous one (a row of a transposed
+    Jacobian; minimizing (x0 - 1)^2 + 10 (x1 - 2)^2 then ends at [1, 0], 'successfully')."""
+    def wrapped(u):
+        return np.ascontiguousarray(jac(u), dtype=float)
+    return wrapped
+
+
 def _lyapunov(A, Q):
     """X with A X + X A^T + Q = 0. SciPy's warning of a near-singular Lyapunov operator (two
     slow modes) is silenced: the primal solution's residual check judges such points."""
@@ -323,6 +332,7 @@ def optimize_h2(layout, free, bounds=None, minimize_what="J1", values=None, road
         r = ev(u)
         return 1e300 if r is None else r[0][i_obj] / norm
 
+    @_contiguous
     def df(u):
         r = ev(u)
         return np.zeros_like(u) if r is None else r[1][i_obj] * dtheta(u) / norm
@@ -332,8 +342,8 @@ def optimize_h2(layout, free, bounds=None, minimize_what="J1", values=None, road
         i = OBJECTIVES.index(name)
         cons.append({"type": "ineq",
                      "fun": (lambda u, i=i, lim=lim: 1.0 - ev(u)[0][i] / lim if ev(u) else -1.0),
-                     "jac": (lambda u, i=i, lim=lim: -ev(u)[1][i] * dtheta(u) / lim if ev(u)
-                             else np.zeros_like(u))})
+                     "jac": _contiguous(lambda u, i=i, lim=lim: -ev(u)[1][i] * dtheta(u) / lim
+                                        if ev(u) else np.zeros_like(u))})
     t = time.perf_counter()
     rng = np.random.default_rng(seed)
     best = None

@@ -92,3 +92,31 @@ def test_cli_optimize_h2_json(capsys):
     out = strictjson.loads(capsys.readouterr().out)
     assert code == 0 and {"params", "J1", "J2", "J3", "feasible"} <= set(out)
     assert out["params"]["c"] == pytest.approx(closed_forms(60e3)[0], rel=1e-6)
+
+
+def test_every_gradient_handed_to_scipy_is_contiguous(monkeypatch):
+    # scipy 1.17.1's SLSQP silently returns a wrong optimum when a gradient callback returns
+    # a non-contiguous array (this g, unwrapped, ends at [1, 0] "successfully"); wrapped by
+    # design._contiguous it finds [1, 2], and every jac isdref hands to scipy is wrapped
+    from scipy import optimize as so
+
+    def g(x):
+        return np.array([[2 * (x[0] - 1), 0.0], [20 * (x[1] - 2), 0.0]]).T[0]
+
+    def f(x):
+        return (x[0] - 1) ** 2 + 10 * (x[1] - 2) ** 2
+
+    ok = so.minimize(f, [0.0, 0.0], jac=design._contiguous(g), method="SLSQP").x
+    assert np.allclose(ok, [1.0, 2.0], atol=1e-6)
+    seen = []
+
+    def spy(fun, x0, jac=None, constraints=(), **kw):
+        for j in [jac] + [c["jac"] for c in constraints]:
+            out = j(np.asarray(x0))
+            seen.append(out.flags["C_CONTIGUOUS"] and out.dtype == np.float64)
+        return so.minimize(fun, x0, jac=jac, constraints=constraints, **kw)
+
+    monkeypatch.setattr(design, "minimize", spy)
+    design.optimize_h2("S0", ["k1", "c"], constraints="paper", starts=1)
+    design.optimize_h2("S0", ["k1", "c"], starts=1)
+    assert seen and all(seen)

@@ -27,8 +27,9 @@ def test_example_runs(path, tmp_path):
                     f"    plt.gcf().savefig({str(tmp_path / 'figure.png')!r})\n"
                     "plt.show = _save\n")
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(tmp_path),
-                                                      os.environ.get("PYTHONPATH", "")]),
-               MUJOCO_GL="osmesa")
+                                                      os.environ.get("PYTHONPATH", "")]))
+    if ctypes.util.find_library("OSMesa"):
+        env["MUJOCO_GL"] = "osmesa"           # the offscreen renderer, chosen before import
     out = subprocess.run([sys.executable, str(path)], capture_output=True, text=True,
                          cwd=tmp_path, env=env)
     assert out.returncode == 0, out.stderr[-3000:]

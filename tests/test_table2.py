@@ -8,7 +8,6 @@ from pathlib import Path
 
 import pytest
 
-from isdref import table2
 
 GOLDEN = Path(__file__).resolve().parents[1] / "validation" / "golden" / "table2.json"
 

@@ -26,7 +26,9 @@ import numba
 from numba.core import config
 
 # every module whose functions numba compiles (tests/test_jit.py checks the list is whole)
-JITTED = ("controllers", "engine", "kernelgen", "mjengine", "realize", "road", "vehiclesim")
+# (quartercar and linear hold plain numpy functions that _exact compiles)
+JITTED = ("_exact", "controllers", "engine", "kernelgen", "linear", "mjengine", "quartercar",
+          "realize", "road", "vehiclesim")
 _PACKAGE = Path(__file__).resolve().parent
 
 

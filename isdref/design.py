@@ -2,14 +2,10 @@
 parameters of any strut.
 
 The objective J_i (J1 body acceleration, J2 working space or J3 tire load) is the
-exact stationary RMS of the linear quarter car (:func:`isdref.linear.stationary_rms`)
-with every element fixed at its value. Its gradient is exact to round-off: with
-A P + P A^T + B B^T = 0 and the adjoint A^T L + L A + C_i^T C_i = 0,
-
-    d(J_i^2)/d theta = 2 tr(L dA P) + tr(L d(B B^T)) + 2 dC_i P C_i^T,
-
-with dA, dB, dC by complex steps through the realization (every operation in it
-is analytic: matrix products, inverses and solves).
+exact stationary RMS of the linear quarter car with every element fixed at its value,
+and its gradient is exact to round-off (adjoint Lyapunov equation and complex steps),
+both evaluated in compiled code (:class:`isdref._exact.Objective`; the python-control
+reference :func:`isdref.linear.stationary_rms` checks them in the tests).
 
 The search runs in logarithmic coordinates scaled by the bounds (element values
 span decades), with L-BFGS-B (SLSQP when
@@ -22,14 +18,13 @@ from __future__ import annotations
 
 import math
 import time
-import warnings
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
-from scipy.linalg import solve_continuous_lyapunov
 from scipy.optimize import minimize
 
-from . import guards, linear, paper, quartercar
+from . import linear, paper, quartercar
+from ._exact import Objective
 from .errors import IsdrefError, NumericalError
 
 OBJECTIVES = ("J1", "J2", "J3")
@@ -99,95 +94,20 @@ class DesignResult:
                             ).set_index("quantity")
 
 
-_H = 1e-30                      # complex step: exact derivatives, no subtraction error
-
-
-class _Objective:
-    """Exact RMS values and gradients of a strut over its free parameters.
-
-    The car is built (and checked) once; each evaluation re-realizes it with new
-    element values (:meth:`isdref.quartercar.QuarterCar.perturbed`). Gradients: the
-    adjoint formula of the module docstring with dA, dB, dC from complex steps
-    (each exact to round-off): a value costs one realization and one Lyapunov
-    solve, its gradient n_free more realizations and one adjoint solve per
-    objective needed.
-    """
-
-    def __init__(self, car, free, road):
-        self.car, self.free, self.road = car, list(free), road
-        self.n_evals = 0
-        # the noise enters as B / 2^e (exact in binary floating point, RMS scaled back):
-        # no road intensity overflows a solve (as linear.stationary_rms)
-        self.e = linear.power_of_two(road.gain)
-
-    def _system(self, theta):
-        changes = dict(zip(self.free, theta))
-        c = changes.pop(self.car.layout.controlled, self.car.c)   # a direct damper: u = c v
-        car = self.car.perturbed(changes) if changes else self.car
-        A, B, C = linear.noise_system(car, c, self.road, check=False)
-        return A, B * 2.0 ** -self.e, C
-
-    def value(self, theta):
-        """J (3,) at theta and the state its gradient needs.
-
-        Raises
-        ------
-        NumericalError
-            For an unstable or ill-conditioned design point.
-        """
-        self.n_evals += 1
-        A, B, C = self._system(theta)
-        lam = np.linalg.eigvals(A)
-        guards.check_spread(lam, "design point")
-        if not np.all(lam.real < -1e-14 * np.abs(lam).max()):
-            raise NumericalError("unstable")
-        Q = B @ B.T
-        P = _lyapunov(A, Q)
-        residual = np.linalg.norm(A @ P + P @ A.T + Q) / (
-            2 * np.linalg.norm(A) * np.linalg.norm(P) + np.linalg.norm(Q))
-        var = np.einsum("ij,jk,ik->i", C, P, C)
-        if not (residual < linear.LYAP_RESIDUAL and np.all(var > 0)):
-            raise NumericalError("ill-conditioned design point")
-        return np.ldexp(np.sqrt(var), self.e), (A, C, P)
-
-    def gradient(self, theta, J, state, wanted=(0, 1, 2)):
-        """dJ/dtheta (3, n_free) at theta (rows only for `wanted`; the others 0)."""
-        A, C, P = state
-        J = np.ldexp(J, -self.e)                      # in the scaled units of P
-        Ls = {i: _lyapunov(A.T, np.outer(C[i], C[i])) for i in wanted}
-        grads = np.zeros((3, len(theta)))
-        for k in range(len(theta)):
-            step = np.array(theta, dtype=complex)
-            step[k] += 1j * _H
-            Ak, Bk, Ck = self._system(step)
-            dA, dC = Ak.imag / _H, Ck.imag / _H
-            dQ = (Bk @ Bk.T).imag / _H
-            for i in wanted:
-                d_var = (2 * np.sum(Ls[i] * (dA @ P)) + np.sum(Ls[i] * dQ)
-                         + 2 * dC[i] @ P @ C[i])
-                grads[i, k] = d_var / (2 * J[i])
-        return np.ldexp(grads, self.e)
-
-    def evaluate(self, theta, wanted=(0, 1, 2)):
-        """J (3,) and dJ/dtheta (3, n_free) at theta (gradient rows only for `wanted`)."""
-        J, state = self.value(theta)
-        return J, self.gradient(theta, J, state, wanted)
-
-
 class _Point:
     """A design point's J, with its gradient computed on first use: a line search asks
     for values only, and a gradient costs n_free more realizations."""
 
     def __init__(self, obj, theta, wanted):
         self.obj, self.theta, self.wanted = obj, theta, wanted
-        self.J, self._state = obj.value(theta)
+        self.J = obj.value(theta)
         self._grad = None
 
     def __getitem__(self, i):
         if i == 0:
             return self.J
         if self._grad is None:
-            self._grad = self.obj.gradient(self.theta, self.J, self._state, self.wanted)
+            self._grad = self.obj.gradient(self.theta, self.wanted)
         return self._grad
 
     def __iter__(self):
@@ -201,14 +121,6 @@ def _contiguous(jac):
     def wrapped(u):
         return np.ascontiguousarray(jac(u), dtype=float)
     return wrapped
-
-
-def _lyapunov(A, Q):
-    """X with A X + X A^T + Q = 0. SciPy's warning of a near-singular Lyapunov operator (two
-    slow modes) is silenced: the primal solution's residual check judges such points."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        return solve_continuous_lyapunov(A, -Q)
 
 
 def _starts(lower, upper, x0, n, rng, usable):
@@ -306,7 +218,7 @@ def optimize_h2(layout, free, bounds=None, minimize_what="J1", values=None, road
             raise IsdrefError(f"constraint {name} <= {lim!r}: not an RMS J1-J3 with a positive "
                               "bound")
     wanted = tuple(sorted({i_obj} | {OBJECTIVES.index(n) for n in limits}))
-    obj = _Objective(car0, free, road)
+    obj = Objective(car0, free, road)
     # log coordinates u in [0, 1]: theta = lower (upper / lower)^u, d theta / d u = theta log(..)
     logspan = np.log(upper / lower)
     scale = lambda u: lower * np.exp(u * logspan)                     # noqa: E731

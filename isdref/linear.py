@@ -68,19 +68,42 @@ def noise_system(car, c, road, check=True):
     x~ (and z_r, last, for a filtered road). Complex-step safe (no check)."""
     A, B = car.dynamics(c)
     Cy, Dy = car.output_matrices(c)
-    t = car.real.translation
-    n = A.shape[0]
     if check:
-        _check_invariance(A, B, Cy, Dy, t)
-    if road.omega_c > 0:
+        _check_invariance(A, B, Cy, Dy, car.real.translation)
+    return noise_form(A, Cy, car.real.translation, road.omega_c, road.gain)
+
+
+def noise_form(A, Cy, t, omega_c, gain):
+    """(A_w, B_w, C_w) of the car (A, Cy) driven by white noise through the road filter
+    (eq. 14), in coordinates relative to the road (module docstring). Plain numpy that
+    numba also compiles (:mod:`isdref._exact`).
+
+    Parameters
+    ----------
+    A : ndarray, (n, n)
+    Cy : ndarray, (3, n)
+    t : ndarray, (n,)
+        The state of a rigid translation by 1 m (``Realization.translation``).
+    omega_c : float
+        The road filter's corner (rad/s; 0: road velocity white noise).
+    gain : float
+        The noise gain (``Road.gain``).
+    """
+    n = A.shape[0]
+    if omega_c > 0:
         Aw = np.zeros((n + 1, n + 1), dtype=A.dtype)
-        Aw[:n, :n], Aw[:n, n] = A, road.omega_c * t             # eq. 14 in relative form
-        Aw[n, n] = -road.omega_c
-        Bw = np.concatenate([-t * road.gain, [road.gain]])[:, None]
-        Cw = np.hstack([Cy, np.zeros((3, 1))])
-    else:
-        Aw, Bw, Cw = A, (-t * road.gain)[:, None], Cy
-    return Aw, Bw, Cw
+        Aw[:n, :n] = A
+        Aw[:n, n] = omega_c * t                                 # eq. 14 in relative form
+        Aw[n, n] = -omega_c
+        Bw = np.zeros((n + 1, 1), dtype=t.dtype)
+        Bw[:n, 0] = -t * gain
+        Bw[n, 0] = gain
+        Cw = np.zeros((3, n + 1), dtype=Cy.dtype)
+        Cw[:, :n] = Cy
+        return Aw, Bw, Cw
+    Bw = np.zeros((n, 1), dtype=t.dtype)
+    Bw[:, 0] = -t * gain
+    return A.copy(), Bw, Cy.copy()
 
 
 def noise_to_outputs(car, c, road):

@@ -155,17 +155,8 @@ class QuarterCar:
             the sprung mass: ms z_s'' = -f_rest - u.
         """
         r = self.real
-        kt, ms = self.params["kt"], self.params["ms"]
-        Cm = np.zeros((N_ROWS, r.n), dtype=r.A.dtype)
-        Dm = np.zeros((N_ROWS, 2), dtype=r.A.dtype)
-        Cm[Row.BODY_ACC], Dm[Row.BODY_ACC] = r.acc[0], r.acc_u[0]
-        Cm[Row.TRAVEL] = r.node_pos[0] - r.node_pos[1]
-        Cm[Row.TIRE_LOAD], Dm[Row.TIRE_LOAD, 0] = kt * r.node_pos[1], -kt
-        Cm[Row.V] = r.node_vel[0] - r.node_vel[1]
-        Cm[Row.VS], Cm[Row.VU] = r.node_vel[0], r.node_vel[1]
-        Cm[Row.F_REST] = -ms * r.acc[0]
-        Dm[Row.F_REST] = -ms * r.acc_u[0] - np.array([0.0, 1.0])
-        return Cm, Dm
+        return measure_rows(r.acc[0], r.acc_u[0], r.node_pos[:2], r.node_vel[:2],
+                            self.params["kt"], self.params["ms"])
 
     def perturbed(self, changes):
         """This car with some element values changed, realized without the checks (a
@@ -183,18 +174,69 @@ class QuarterCar:
 
     def dynamics(self, c):
         """x' = A x + B z_r with the controlled damper fixed at `c` N s/m (eq. 1)."""
-        Cm, _ = self.measure()
-        A = self.real.A + c * np.outer(self.real.B[:, 1], Cm[Row.V])      # u = c v
-        return A, self.real.B[:, :1].copy()
+        A, B, _, _ = closed_loop(self.real.A, self.real.B, *self.measure(), c)
+        return A, B
 
     def output_matrices(self, c):
         """Outputs y = Cy x + Dy z_r (body acceleration, working space, tire load: the
         quantities of J1, J2, J3, eqs. 22-23) with the damper fixed at `c`."""
-        Cm, Dm = self.measure()
-        outputs = slice(Row.BODY_ACC, Row.TIRE_LOAD + 1)
-        Cy = Cm[outputs] + c * np.outer(Dm[outputs, 1], Cm[Row.V])
-        return Cy, Dm[outputs, :1].copy()
+        _, _, Cy, Dy = closed_loop(self.real.A, self.real.B, *self.measure(), c)
+        return Cy, Dy
 
+
+# The two functions below are plain numpy that numba also compiles (isdref._exact runs
+# them inside its compiled design objective): one definition for every path.
+
+def measure_rows(acc0, acc_u0, pos, vel, kt, ms):
+    """Rows of :data:`MEASURES` over the state and the inputs [z_r, u] (eq. 1).
+
+    Parameters
+    ----------
+    acc0 : ndarray, (n,)
+        The sprung mass's acceleration over the state, acc_u0 (2,) over [z_r, u].
+    acc_u0 : ndarray, (2,)
+    pos, vel : ndarray, (2, n)
+        Displacement and velocity of nodes 0 (sprung mass) and 1 (unsprung mass).
+    kt, ms : float
+        Tire stiffness (N/m) and sprung mass (kg).
+
+    Returns
+    -------
+    Cm : ndarray, (N_ROWS, n)
+    Dm : ndarray, (N_ROWS, 2)
+        See :meth:`QuarterCar.measure`.
+    """
+    n = acc0.shape[0]
+    Cm = np.zeros((N_ROWS, n), dtype=acc0.dtype)
+    Dm = np.zeros((N_ROWS, 2), dtype=acc0.dtype)
+    Cm[BODY_ACC], Dm[BODY_ACC] = acc0, acc_u0
+    Cm[TRAVEL] = pos[0] - pos[1]
+    Cm[TIRE_LOAD], Dm[TIRE_LOAD, 0] = kt * pos[1], -kt
+    Cm[V] = vel[0] - vel[1]
+    Cm[VS], Cm[VU] = vel[0], vel[1]
+    Cm[F_REST] = -ms * acc0
+    Dm[F_REST, 0] = -ms * acc_u0[0]
+    Dm[F_REST, 1] = -ms * acc_u0[1] - 1.0
+    return Cm, Dm
+
+
+def closed_loop(A, B, Cm, Dm, c):
+    """The car with its controlled damper fixed at `c` N s/m (u = c v, eq. 1).
+
+    Returns
+    -------
+    A_c : ndarray, (n, n)
+    B_z : ndarray, (n, 1)
+        From the road elevation z_r.
+    Cy : ndarray, (3, n)
+    Dy : ndarray, (3, 1)
+        The outputs of J1-J3 (body acceleration, working space, tire load).
+    """
+    v = Cm[V]
+    A_c = A + c * np.outer(B[:, 1], v)
+    out = slice(BODY_ACC, TIRE_LOAD + 1)
+    Cy = Cm[out] + c * np.outer(Dm[out, 1], v)
+    return A_c, B[:, :1].copy(), Cy, Dm[out, :1].copy()
 
 def mechanism(edges, n_nodes, p):
     """The quarter car's mechanism: masses ms, mu, the tire, road and damper inputs."""

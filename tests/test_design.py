@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from isdref import cli, design, linear, quartercar, strictjson
+from isdref import _exact, cli, design, linear, quartercar, strictjson
 from isdref.errors import IsdrefError
 from isdref.road import Road
 
@@ -41,7 +41,7 @@ def test_gradient_against_central_differences():
     # adjoint + complex-step gradient vs a central difference of the exact RMS
     # (step 1e-5 relative: truncation ~1e-10, round-off ~1e-9 of the slope)
     car = quartercar.build("tid")
-    obj = design._Objective(car, ["c", "k2", "b"], ROAD)
+    obj = _exact.Objective(car, ["c", "k2", "b"], ROAD)
     theta = np.array([2400.0, 2.4e4, 190.0])
     J, g = obj.evaluate(theta)
     for k in range(3):

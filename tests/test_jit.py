@@ -19,6 +19,9 @@ def test_every_compiled_module_is_in_the_digest():
     # numba's stamp of its own file only: the stale-cache hazard again
     compiled = {p.stem for p in PACKAGE.glob("*.py") if p.stem != "_jit"
                 and re.search(r"@(numba\.)?njit\b", p.read_text())}
+    # plain functions of other modules compiled where they are used: njit(...)(module.f)
+    compiled |= {m for p in PACKAGE.glob("*.py")
+                 for m in re.findall(r"\bnjit\([^)]*\)\((\w+)\.", p.read_text())}
     assert compiled == set(_jit.JITTED)
     assert not [p.name for p in PACKAGE.glob("*.py")
                 if re.search(r"^\s*@numba\.njit", p.read_text(), re.M)]   # all through _jit

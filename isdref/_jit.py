@@ -6,7 +6,8 @@ law of :mod:`isdref.controllers` inside the engine's kernels) goes unseen, so wa
 caches return the old law's numbers (numba issue 1833). Every compiled function of
 isdref is therefore cached under a folder named by a digest of every module that
 holds compiled code, the kernel generator's template included, of
-``isdref.__version__`` and of numba's version: a change to any of them is a new
+``isdref.__version__`` and of numba's and MuJoCo's versions (the native control
+callback reads mjData at offsets of one MuJoCo build): a change to any of them is a new
 folder, compiled afresh. Nothing else in numba's configuration changes (the folder
 is set only while isdref's own functions are decorated).
 
@@ -20,6 +21,7 @@ import hashlib
 import os
 import tempfile
 from contextlib import contextmanager
+from importlib.metadata import version as _version
 from pathlib import Path
 
 import numba
@@ -34,9 +36,10 @@ _PACKAGE = Path(__file__).resolve().parent
 
 @functools.cache
 def digest():
-    """Hex digest of the compiled sources, isdref's and numba's versions (16 digits)."""
+    """Hex digest of the compiled sources, isdref's, numba's and MuJoCo's versions (16 digits)."""
     from . import __version__
-    h = hashlib.sha256(f"isdref {__version__}; numba {numba.__version__}".encode())
+    versions = f"isdref {__version__}; numba {numba.__version__}; mujoco {_version('mujoco')}"
+    h = hashlib.sha256(versions.encode())
     for name in JITTED:
         h.update(name.encode() + b"\0" + (_PACKAGE / f"{name}.py").read_bytes() + b"\0")
     return h.hexdigest()[:16]
@@ -86,4 +89,13 @@ def njit(**options):
     def decorate(func):
         with _cache_dir():
             return numba.njit(**options)(func)
+    return decorate
+
+
+def cfunc(signature, **options):
+    """``numba.cfunc(signature, **options)`` (compiled at once) with its cache in
+    :func:`build_dir`."""
+    def decorate(func):
+        with _cache_dir():
+            return numba.cfunc(signature, **options)(func)
     return decorate

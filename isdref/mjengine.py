@@ -12,17 +12,34 @@ The control callback runs at every RK4 stage (MuJoCo calls it from each
 
 The callback is process-global: :func:`control_callback` installs it for the
 duration of a ``with`` block and restores the previous one afterwards.
+
+Two routes run the same compiled per-car code (:func:`_control`), bit for bit:
+
+* **native** (the default): a numba ``cfunc`` is MuJoCo's ``mjcb_control``, so no Python
+  runs inside a step. It finds each rollout's contexts, roads and records through
+  pointers in ``mjData.userdata`` (the generated models reserve :data:`N_USERDATA`
+  slots), which ``mujoco.rollout`` writes per rollout as its control vector
+  (``mjSTATE_USERDATA``): several rollouts run on several threads, each with its own
+  contexts. mjData's fields are read at byte offsets found once per process by
+  matching the addresses MuJoCo's Python binding reports (:func:`_field_offsets`)
+  and checked against a live mjData before first use;
+* **python**: a Python callable calling the same compiled function once per stage (the
+  reference the native route is tested against, and the route where the check fails).
 """
 from __future__ import annotations
 
 import contextlib
+import ctypes
+import functools
 import math
 
 import mujoco
 from mujoco import rollout
 import numpy as np
+from numba import carray, types
+from numba.extending import intrinsic
 
-from ._jit import njit
+from ._jit import cfunc, njit
 from . import controllers, engine, mjcf
 from .controllers import N_SLOTS
 from .quartercar import N_ROWS
@@ -42,6 +59,21 @@ def _no_log_file():
 _no_log_file()
 
 
+# userdata slots (int64) of the native callback: sizes, then the arrays' addresses
+(_U_CARS, _U_CTX, _U_NZ, _U_NREC, _U_NJ, _U_NQ, _U_NV, _U_NU, _U_P_CTX, _U_P_Z,
+ _U_P_REC) = range(11)
+N_USERDATA = 11
+
+
+def compile_model(text):
+    """An MjModel of generated MJCF, with the native callback's :data:`N_USERDATA` slots
+    (the MJCF text itself is unchanged)."""
+    spec = mujoco.MjSpec.from_string(text)
+    spec.nuserdata = N_USERDATA
+    with control_callback(None):                # compiling runs mj_forward: no user callback
+        return spec.compile()
+
+
 def load(structure, values=None, dt=mjcf.TIMESTEP, vehicle=None):
     """Compile the MJCF of a strut (generated for `values` and step `dt`) into an MjModel.
 
@@ -51,25 +83,15 @@ def load(structure, values=None, dt=mjcf.TIMESTEP, vehicle=None):
     layout : mjcf.Layout
     """
     lay = mjcf.layout(structure, values, dt=dt, vehicle=vehicle)
-    with control_callback(None):                # compiling runs mj_forward: no user callback
-        model = mujoco.MjModel.from_xml_string(mjcf.generate(lay.car.layout, lay.car.params,
-                                                             dt=dt))
-    return model, lay
-
-
-def _reset(model, data, lay, z0):
-    """At rest on the road's initial elevation, springs unstretched, keyframe ctrl."""
-    mujoco.mj_resetDataKeyframe(model, data, 0)
-    data.qpos[:] = 0.0
-    data.qpos[0] = z0                          # zu = z_r(0); travel = theta = 0
-    data.ctrl[0] = z0
+    return compile_model(mjcf.generate(lay.car.layout, lay.car.params, dt=dt)), lay
 
 
 # the control context: one float64 array (so the compiled callback takes few arguments), a
 # header of named slots, then named blocks, each starting where its header slot says
+# (the last block, X, is the callback's scratch space for the state: no allocation per call)
 (_N, _NJ, _LAW, _LAGGED, _PER_STEP, _DT, _C_LAST, _STAGE, _C1, _STEP, _O_CP, _O_CM, _O_DR,
- _O_DU, _O_S, _O_END) = range(16)
-_HEADER = 16
+ _O_DU, _O_S, _O_X, _O_END) = range(17)
+_HEADER = 17
 
 
 def _context(lay, ctrl, dt):
@@ -80,22 +102,31 @@ def _context(lay, ctrl, dt):
     head[_LAGGED], head[_PER_STEP] = ctrl.s1_loop == "lagged", ctrl.update == "step"
     head[_DT] = dt
     head[_C_LAST] = head[_C1] = ctrl.c_fixed if ctrl.law == "passive" else ctrl.cmin
-    blocks = [ctrl.as_array(), pk.Cm, pk.dr, pk.du, lay.to_state]
+    blocks = [ctrl.as_array(), pk.Cm, pk.dr, pk.du, lay.to_state, np.zeros(n)]
     start = _HEADER
-    for slot, block in zip((_O_CP, _O_CM, _O_DR, _O_DU, _O_S), blocks):
+    for slot, block in zip((_O_CP, _O_CM, _O_DR, _O_DU, _O_S, _O_X), blocks):
         head[slot] = start
         start += np.size(block)
     head[_O_END] = start
     return np.concatenate([head] + [np.asarray(b, dtype=float).ravel() for b in blocks])
 
 
+@intrinsic
+def _pointer(typingctx, address):
+    """An int64 address as a void pointer."""
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], context.get_value_type(types.voidptr))
+    return types.voidptr(types.int64), codegen
+
+
 @njit(cache=True, inline="always")
-def _block(ctx, slot, next_slot):
-    """The context's block that starts at header[slot] and ends where the next begins."""
-    return ctx[int(ctx[slot]):int(ctx[next_slot])]
+def _view(ctx, slot, shape):
+    """The context's block that starts at header[slot], as an array of `shape` (a view
+    made without numba's reshape helper, which costs more than the law itself)."""
+    return carray(_pointer(ctx.ctypes.data + 8 * int(ctx[slot])), shape, np.float64)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _control(ctx, z, c_rec, qpos, qvel, t, ctrl, q0, u0):
     """One control-callback call for one car: road at time t, then the shared damping
     law. The car's joints start at qpos[q0] (and qvel[q0]), its actuators at ctrl[u0].
@@ -104,11 +135,11 @@ def _control(ctx, z, c_rec, qpos, qvel, t, ctrl, q0, u0):
     first-stage command of each step in c_rec.
     """
     n, nj = int(ctx[_N]), int(ctx[_NJ])
-    cp = _block(ctx, _O_CP, _O_CM).reshape((1, N_SLOTS))
-    Cm = _block(ctx, _O_CM, _O_DR).reshape((1, N_ROWS, n))
-    dr = _block(ctx, _O_DR, _O_DU).reshape((1, N_ROWS))
-    du = _block(ctx, _O_DU, _O_S).reshape((1, N_ROWS))
-    S = _block(ctx, _O_S, _O_END).reshape((n, 2 * nj))
+    cp = _view(ctx, _O_CP, (1, N_SLOTS))
+    Cm = _view(ctx, _O_CM, (1, N_ROWS, n))
+    dr = _view(ctx, _O_DR, (1, N_ROWS))
+    du = _view(ctx, _O_DU, (1, N_ROWS))
+    S = _view(ctx, _O_S, (n, 2 * nj))
     dt = ctx[_DT]
     u = t / dt
     k = min(max(int(math.floor(u + 1e-9)), 0), z.shape[0] - 2)
@@ -117,8 +148,9 @@ def _control(ctx, z, c_rec, qpos, qvel, t, ctrl, q0, u0):
     if ctx[_PER_STEP] != 0.0 and stage != 0:
         c = ctx[_C1]
     else:
-        x = np.zeros(n)
+        x = _view(ctx, _O_X, (n,))
         for i in range(n):
+            x[i] = 0.0
             for j in range(nj):
                 x[i] += S[i, j] * qpos[q0 + j] + S[i, nj + j] * qvel[q0 + j]
         c = engine.damping_command(Cm, dr, du, x, zr, ctx[_C_LAST], int(ctx[_LAW]), cp,
@@ -142,37 +174,155 @@ def _control_batch(ctxs, z, c_rec, qpos, qvel, t, ctrl, nj):
         _control(ctxs[i], z[i], c_rec[i], qpos, qvel, t, ctrl, i * nj, 2 * i)
 
 
-class _Control:
-    """The control callback: road interpolation and the shared damping law."""
+class _Controls:
+    """The control callback of N cars in one model (one car: N = 1): their contexts,
+    roads and records, run by the Python route (``__call__``) or pointed at for the
+    native route (:meth:`userdata`)."""
 
-    def __init__(self, lay, ctrl, z, dt):
-        self.ctx = _context(lay, ctrl, dt)
-        self.z = np.ascontiguousarray(z, dtype=float)
-        self.c_rec = np.zeros(len(z) - 1)
+    def __init__(self, lays, ctrls, z, dt):
+        self.ctxs = np.array([_context(lay, ctrl, dt) for lay, ctrl in zip(lays, ctrls)])
+        self.z = np.ascontiguousarray(np.atleast_2d(z), dtype=float)
+        self.c_rec = np.zeros((len(lays), self.z.shape[1] - 1))
+        self.nj = len(lays[0].joints)
         self._data = self._views = None
 
     def __call__(self, m, d):
         if d is not self._data:                 # views into d's buffers stay valid
             self._data, self._views = d, (d.qpos, d.qvel, d.ctrl)
         qpos, qvel, ctrl = self._views
-        _control(self.ctx, self.z, self.c_rec, qpos, qvel, d.time, ctrl, 0, 0)
-
-
-class _BatchControl:
-    """The control callback of N independent cars in one model (:func:`simulate_batch`)."""
-
-    def __init__(self, lays, ctrls, z, dt):
-        self.ctxs = np.array([_context(lay, ctrl, dt) for lay, ctrl in zip(lays, ctrls)])
-        self.z = np.ascontiguousarray(z, dtype=float)
-        self.c_rec = np.zeros((len(lays), z.shape[1] - 1))
-        self.nj = len(lays[0].joints)
-        self._data = self._views = None
-
-    def __call__(self, m, d):
-        if d is not self._data:
-            self._data, self._views = d, (d.qpos, d.qvel, d.ctrl)
-        qpos, qvel, ctrl = self._views
         _control_batch(self.ctxs, self.z, self.c_rec, qpos, qvel, d.time, ctrl, self.nj)
+
+    def userdata(self, model):
+        """The :data:`N_USERDATA` slots (int64 bits in float64) that point the native
+        callback at these arrays (they must outlive the rollout)."""
+        slots = np.zeros(N_USERDATA, dtype=np.int64)
+        slots[_U_CARS], slots[_U_CTX] = self.ctxs.shape
+        slots[_U_NZ], slots[_U_NREC], slots[_U_NJ] = self.z.shape[1], self.c_rec.shape[1], self.nj
+        slots[_U_NQ], slots[_U_NV], slots[_U_NU] = model.nq, model.nv, model.nu
+        slots[_U_P_CTX], slots[_U_P_Z] = self.ctxs.ctypes.data, self.z.ctypes.data
+        slots[_U_P_REC] = self.c_rec.ctypes.data
+        return slots.view(np.float64)
+
+
+_PROBE = ('<mujoco><worldbody><body><joint name="j" type="slide"/><geom size="0.1"/></body>'
+          '</worldbody><actuator><motor joint="j"/></actuator></mujoco>')
+_FIELDS = ("time", "qpos", "qvel", "ctrl", "userdata")
+
+
+def _addresses(d):
+    """What each field of mjData `d` holds: time, and the addresses of its arrays."""
+    return {"time": d.time, "qpos": d.qpos.ctypes.data, "qvel": d.qvel.ctypes.data,
+            "ctrl": d.ctrl.ctypes.data, "userdata": d.userdata.ctypes.data}
+
+
+def _field_offsets():
+    """Word offsets (8 bytes) in mjData of the fields the native callback reads, found by
+    matching two probes' values (None if they disagree). The scan reads 128 words at a
+    time and stops at the chunk of the last field found: mjData's own pointers continue
+    for far more than a chunk, so it reads inside the struct only."""
+    spec = mujoco.MjSpec.from_string(_PROBE)
+    spec.nuserdata = 1
+    model = spec.compile()
+    found = []
+    for trial in range(2):
+        d = mujoco.MjData(model)
+        d.time = 1234.5678 + trial
+        want, out = _addresses(d), {}
+        for start in range(0, 1 << 16, 128):
+            chunk = (ctypes.c_uint64 * 128).from_address(d._address + 8 * start)
+            words = np.frombuffer(chunk, dtype=np.uint64)
+            for name in _FIELDS:
+                hits = np.flatnonzero(words.view(np.float64) == want[name] if name == "time"
+                                      else words == np.uint64(want[name]))
+                if name not in out and hits.size:
+                    out[name] = start + int(hits[0])
+            if len(out) == len(_FIELDS):
+                break
+        found.append(out)
+    if found[0] != found[1] or len(found[0]) != len(_FIELDS):
+        return None
+    return tuple(found[0][name] for name in _FIELDS)
+
+
+_OFFSETS = _field_offsets() or (0,) * len(_FIELDS)         # none found: native unavailable
+_W_TIME, _W_QPOS, _W_QVEL, _W_CTRL, _W_USER = _OFFSETS
+_WORDS = max(_OFFSETS) + 1
+
+
+@njit(cache=True)
+def _read_fields(d):
+    """time and the array addresses of the mjData at address `d`, at the offsets this
+    build was compiled with (the check before first native use)."""
+    words = carray(_pointer(d), (_WORDS,), np.int64)
+    return (carray(_pointer(d), (_WORDS,), np.float64)[_W_TIME], words[_W_QPOS],
+            words[_W_QVEL], words[_W_CTRL], words[_W_USER])
+
+
+def _native_control(m, d):
+    """MuJoCo's control callback in compiled code: every car of the rollout whose
+    userdata slots `d` carries (:meth:`_Controls.userdata`); compiled as a ``cfunc`` on
+    first use (:func:`_native_callback`)."""
+    words = carray(d, (_WORDS,), np.int64)
+    t = carray(d, (_WORDS,), np.float64)[_W_TIME]
+    u = carray(_pointer(words[_W_USER]), (N_USERDATA,), np.int64)
+    ctxs = carray(_pointer(u[_U_P_CTX]), (u[_U_CARS], u[_U_CTX]), np.float64)
+    z = carray(_pointer(u[_U_P_Z]), (u[_U_CARS], u[_U_NZ]), np.float64)
+    c_rec = carray(_pointer(u[_U_P_REC]), (u[_U_CARS], u[_U_NREC]), np.float64)
+    qpos = carray(_pointer(words[_W_QPOS]), (u[_U_NQ],), np.float64)
+    qvel = carray(_pointer(words[_W_QVEL]), (u[_U_NV],), np.float64)
+    ctrl = carray(_pointer(words[_W_CTRL]), (u[_U_NU],), np.float64)
+    _control_batch(ctxs, z, c_rec, qpos, qvel, t, ctrl, u[_U_NJ])
+
+
+@functools.cache
+def _native_callback():
+    """The compiled :func:`_native_control`, as the ctypes function MuJoCo calls."""
+    return cfunc(types.void(types.voidptr, types.voidptr), cache=True)(_native_control).ctypes
+
+
+@functools.cache
+def native_available():
+    """True when this MuJoCo build's mjData offsets were found and the compiled callback
+    reads a live mjData correctly (else the Python route runs)."""
+    if _field_offsets() != _OFFSETS:
+        return False
+    model = compile_model(_PROBE)
+    d = mujoco.MjData(model)
+    d.time = 0.125
+    want = _addresses(d)
+    return _read_fields(d._address) == tuple(want[name] for name in _FIELDS)
+
+
+def _rollout(model, datas, controls, states, nstep, native=None):
+    """Step each rollout's cars `nstep` times from `state` with their control callback.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+    datas : list of mujoco.MjData
+        One per thread.
+    controls : list of _Controls
+        One per rollout (the Python route takes one).
+    states : ndarray, (len(controls), nstate)
+        Each rollout's initial full physics state.
+    native : bool, optional
+        The native route (default: where :func:`native_available`).
+
+    Returns
+    -------
+    ndarray, (len(controls), nstep, nsensordata)
+    """
+    if native is None:
+        native = native_available()
+    if not native:
+        if len(controls) != 1:
+            raise IsdrefError("several rollouts need the native control callback")
+        with control_callback(controls[0]):
+            return rollout.rollout(model, datas[0], states, nstep=nstep)[1]
+    slots = np.array([c.userdata(model) for c in controls])[:, None, :]
+    with control_callback(_native_callback()):
+        return rollout.rollout([model] * len(controls), datas, states, slots, nstep=nstep,
+                               control_spec=mujoco.mjtState.mjSTATE_USERDATA)[1]
 
 
 @contextlib.contextmanager
@@ -186,7 +336,8 @@ def control_callback(callback):
         mujoco.set_mjcb_control(previous)
 
 
-def simulate_path(structure, z, dt, law="passive", values=None, vehicle=None, **options):
+def simulate_path(structure, z, dt, law="passive", values=None, vehicle=None, native=None,
+                  **options):
     """Run one MuJoCo simulation on a given road path.
 
     Parameters
@@ -202,6 +353,9 @@ def simulate_path(structure, z, dt, law="passive", values=None, vehicle=None, **
     values : dict, optional
         Parameter overrides.
     vehicle : str, optional
+    native : bool, optional
+        The compiled control callback (default: where :func:`native_available`); False
+        runs the Python one (same numbers, bit for bit).
     **options
         Further controller fields (v_tol, alpha, s1_loop, update).
 
@@ -212,25 +366,35 @@ def simulate_path(structure, z, dt, law="passive", values=None, vehicle=None, **
         at t_0 .. t_{N-1} (values at the start of each step, as the fast engine).
     """
     model, lay = load(structure, values, dt, vehicle)
-    data = mujoco.MjData(model)
     ctrl = controllers.for_car(law, lay.car, **options)
-    cb = _Control(lay, ctrl, np.asarray(z, dtype=float), dt)
-    _reset(model, data, lay, z[0])
-    adr = {name: model.sensor(name).adr[0] for name in SENSORS}
-    n = len(z) - 1
-    out = np.empty((4, n))
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    state = np.empty(mujoco.mj_stateSize(model, spec))
-    mujoco.mj_getState(model, data, state, spec)
-    with control_callback(cb):
-        # mj_step n times in C, recording the sensors of each step's initial state
-        _, sensordata = rollout.rollout(model, data, state[None], nstep=n)
-    sensordata = sensordata[0]
-    out[0] = sensordata[:, adr["body_acc"] + 2]
-    out[1] = sensordata[:, adr["travel"]]
-    out[2] = sensordata[:, adr["tire_load"]]
-    out[3] = cb.c_rec
-    _check_warnings(data)
+    return _run(model, [lay], [ctrl], np.asarray(z, dtype=float)[None, None], dt, native)[0, 0]
+
+
+def _run(model, lays, ctrls, z, dt, native, threads=1, sensors=(SENSORS,)):
+    """Every rollout of N cars on its roads: z (R, N, n + 1) -> (R, N, 4, n). Car i's
+    joints start at qpos[i nj], its actuators (tire, damper) at ctrl[2 i], its sensors
+    are named sensors[i]."""
+    R, N, n = z.shape[0], z.shape[1], z.shape[2] - 1
+    nj = len(lays[0].joints)
+    controls = [_Controls(lays, ctrls, z[r], dt) for r in range(R)]
+    datas = [mujoco.MjData(model) for _ in range(max(1, min(threads, R)))]
+    data, spec = datas[0], mujoco.mjtState.mjSTATE_FULLPHYSICS
+    states = np.empty((R, mujoco.mj_stateSize(model, spec)))
+    for r in range(R):           # at rest on the road's first sample, springs unstretched
+        mujoco.mj_resetDataKeyframe(model, data, 0)
+        data.qpos[:] = 0.0
+        data.qpos[np.arange(N) * nj] = z[r, :, 0]           # zu = z_r(0); travel = 0
+        data.ctrl[2 * np.arange(N)] = z[r, :, 0]
+        mujoco.mj_getState(model, data, states[r], spec)
+    sensordata = _rollout(model, datas, controls, states, n, native)
+    out = np.empty((R, N, 4, n))
+    for i, names in enumerate(sensors):
+        adr = [model.sensor(name).adr[0] + (2 if name.startswith("body_acc") else 0)
+               for name in names]
+        out[:, i, :3] = sensordata[:, :, adr].transpose(0, 2, 1)
+        out[:, i, 3] = [c.c_rec[i] for c in controls]
+    for d in datas:
+        _check_warnings(d)
     if not np.all(np.isfinite(out)):
         raise NumericalError("MuJoCo simulation produced non-finite values")
     return out
@@ -239,7 +403,7 @@ def simulate_path(structure, z, dt, law="passive", values=None, vehicle=None, **
 class BatchModel:
     """N independent cars (parameter sets of one strut) in one MuJoCo model, with one
     control callback for all of them: the same per-car road and law code as
-    :func:`simulate_path`, so that the Python cost of a step is shared by the N cars.
+    :func:`simulate_path`.
 
     Parameters
     ----------
@@ -252,52 +416,33 @@ class BatchModel:
 
     def __init__(self, structure, value_sets, dt=1e-3, vehicle=None):
         text, self.layouts = mjcf.generate_batch(structure, value_sets, dt=dt, vehicle=vehicle)
-        with control_callback(None):
-            self.model = mujoco.MjModel.from_xml_string(text)
+        self.model = compile_model(text)
         self.dt = dt
-        self.adr = [[self.model.sensor(f"{s}_{i}").adr[0] + (2 if s == "body_acc" else 0)
-                     for s in SENSORS] for i in range(len(self.layouts))]
 
-    def run(self, z, law="passive", **options):
+    def run(self, z, law="passive", native=None, threads=1, **options):
         """Simulate every car on its road.
 
         Parameters
         ----------
-        z : ndarray, (N, n + 1)
-            Each car's road samples at t_k = k dt, m.
+        z : ndarray, (N, n + 1) or (R, N, n + 1)
+            Each car's road samples at t_k = k dt, m; R rollouts (say, seeds) of all N cars.
         law : str
+        native : bool, optional
+            See :func:`simulate_path`; several rollouts need the native callback.
+        threads : int
+            Threads over the R rollouts (``mujoco.rollout``).
 
         Returns
         -------
-        ndarray, (N, 4, n)
+        ndarray, (N, 4, n) or (R, N, 4, n)
             Per car: body acceleration, travel, tire load, damper command at t_0 .. t_{n-1}.
         """
-        model, lays = self.model, self.layouts
-        data = mujoco.MjData(model)
-        ctrls = [controllers.for_car(law, lay.car, **options) for lay in lays]
         z = np.asarray(z, dtype=float)
-        cb = _BatchControl(lays, ctrls, z, self.dt)
-        mujoco.mj_resetDataKeyframe(model, data, 0)
-        data.qpos[:] = 0.0
-        nj = len(lays[0].joints)
-        for i in range(len(lays)):
-            data.qpos[i * nj] = z[i, 0]
-            data.ctrl[2 * i] = z[i, 0]
-        n = z.shape[1] - 1
-        spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-        state = np.empty(mujoco.mj_stateSize(model, spec))
-        mujoco.mj_getState(model, data, state, spec)
-        with control_callback(cb):
-            _, sensordata = rollout.rollout(model, data, state[None], nstep=n)
-        sensordata = sensordata[0]
-        out = np.empty((len(lays), 4, n))
-        for i, adr in enumerate(self.adr):
-            out[i, :3] = sensordata[:, adr].T
-            out[i, 3] = cb.c_rec[i]
-        _check_warnings(data)
-        if not np.all(np.isfinite(out)):
-            raise NumericalError("MuJoCo simulation produced non-finite values")
-        return out
+        ctrls = [controllers.for_car(law, lay.car, **options) for lay in self.layouts]
+        sensors = [[f"{s}_{i}" for s in SENSORS] for i in range(len(self.layouts))]
+        out = _run(self.model, self.layouts, ctrls, z if z.ndim == 3 else z[None], self.dt,
+                   native, threads, sensors)
+        return out if z.ndim == 3 else out[0]
 
 
 def simulate_batch(structure, value_sets, z, dt, law="passive", vehicle=None, **options):

@@ -128,14 +128,14 @@ def _shape_kernel(a, x, m, dt):
         x[0, r], x[1, r], x[2, r], x[3, r], x[4, r], x[5, r] = x0, x1, x2, x3, x4, x5
 
 
-def achievable(threads):
-    """run-steps/s and GFLOP/s of the shape kernel on `threads` threads."""
+def achievable(threads, m=20000):
+    """run-steps/s and GFLOP/s of the shape kernel on `threads` threads (m steps)."""
     a = -np.abs(np.random.default_rng(1).standard_normal(15)) * 1e-2
-    runs, m = 64 * threads, 20000
+    runs = 64 * threads
     x = np.zeros((6, runs))
     _shape_kernel(a, x[:, :1].copy(), 2, DT)
     start = time.perf_counter()
-    list(engine._POOL.map(lambda i: _shape_kernel(a, x[:, i::threads].copy(), m, DT),
+    list(engine._pool().map(lambda i: _shape_kernel(a, x[:, i::threads].copy(), m, DT),
                           range(threads)))
     rate = runs * m / (time.perf_counter() - start)
     flops = 4 * (2 * 12 + 2 * 6) + 8 * 6                   # stages: 12 MACs, 6 axpys; update
@@ -174,15 +174,17 @@ def main():
         t = time.perf_counter()
         engine.simulate("S4", None, "pdd", range(args.runs), args.duration, DT)
         seeds_only.append(args.runs * args.duration / DT / (time.perf_counter() - t))
-    scalar = [scalar_loop(2.0) for _ in range(args.repeats)]
-    ivp = [rk45(2.0) for _ in range(args.repeats)]
+    short = min(2.0, args.duration)
+    scalar = [scalar_loop(short) for _ in range(args.repeats)]
+    ivp = [rk45(short) for _ in range(args.repeats)]
     car = quartercar.build("S4")
     pk = engine.pack([car])
     pattern, _, _ = engine.table(pk, np.zeros((1, 5)), 1)
     flops = flops_per_step(pattern)
-    peak = [achievable(engine.THREADS) for _ in range(args.repeats)]
+    peak = [achievable(engine.THREADS, int(min(20.0, args.duration) / DT))
+            for _ in range(args.repeats)]
     tracemalloc.start()
-    engine.simulate("S4", None, "pdd", range(10_000), 0.5, DT)
+    engine.simulate("S4", None, "pdd", range(args.runs * 10), 0.5, DT)
     mem = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
     med = stats(batch)["median"]
@@ -206,7 +208,7 @@ def main():
             "fraction_of_shape_kernel": round(med / peak_rate, 3),
         },
         "first_call_s": first_call_cost(),
-        "peak_MB_rms_only": {"runs": 10_000, "MB": round(mem / 2**20, 1)},
+        "peak_MB_rms_only": {"runs": args.runs * 10, "MB": round(mem / 2**20, 1)},
         "threads": engine.THREADS,
         "repeats": args.repeats,
     }, indent=2))

@@ -3,7 +3,7 @@
     .venv/bin/python benchmarks/engine_bench.py > benchmarks/engine.json
     .venv/bin/python benchmarks/mujoco_bench.py > benchmarks/mujoco.json
     .venv/bin/python benchmarks/vehicle_bench.py > benchmarks/vehicle.json
-    .venv/bin/python benchmarks/topology_bench.py --n5 > benchmarks/topology.json
+    .venv/bin/python benchmarks/topology_bench.py --n5 --n6 > benchmarks/topology.json
     .venv/bin/python benchmarks/speed_table.py benchmarks/engine.json benchmarks/mujoco.json \
         benchmarks/vehicle.json benchmarks/topology.json
 
@@ -38,15 +38,22 @@ def table(e, m, v, t):
         ("first call in a fresh process", f"{e['first_call_s']['cold']} s with empty caches "
          f"(numba and generated kernels), {e['first_call_s']['warm']} s with them"),
         ("peak memory, 10 000 RMS-only runs", f"{e['peak_MB_rms_only']['MB']} MB"),
-        ("MuJoCo S4, RK4, PDD in the Python control callback",
-         f"{rate(m['steps_per_s_pdd_callback'])} steps/s"),
+        ("MuJoCo S4, RK4, PDD in the native (compiled) control callback, stepping",
+         f"{rate(m['steps_per_s_pdd_native'])} steps/s: {m['callback_cost_ratio']:g}x the "
+         "cost of no callback (target 1.1)"),
+        ("... PDD in the Python control callback (the baseline)",
+         f"{rate(m['steps_per_s_pdd_python'])} steps/s ({m['callback_cost_ratio_python']:g}x; "
+         f"native {m['native_vs_python']:g}x faster)"),
         ("MuJoCo S4, RK4, no callback", f"{rate(m['steps_per_s_no_callback'])} steps/s"),
-        (f"MuJoCo, {m['car_steps_per_s_batched']['cars']} S4 cars in one model, one PDD callback",
-         f"{rate(m['car_steps_per_s_batched'])} car-steps/s (target 1e6)"),
+        (f"MuJoCo, {m['car_steps_per_s_batched']['cars']} S4 cars in one model, one native PDD "
+         "callback", f"{rate(m['car_steps_per_s_batched'])} car-steps/s "
+         f"({m['callback_cost_ratio_batched']:g}x the cost of no callback; Python callback "
+         f"{rate(m['car_steps_per_s_batched_python'])})"),
         ("... the same model without callback (MuJoCo's own cost)",
          f"{rate(m['car_steps_per_s_batched_no_callback'])} car-steps/s"),
-        (f"mujoco.rollout, {m['rollout_steps_per_s']['threads']} threads, passive open loop",
-         f"{rate(m['rollout_steps_per_s'])} car-steps/s"),
+        (f"... PDD on {m['car_steps_per_s_threads']['threads']} threads (one rollout each, "
+         "native callback)", f"{rate(m['car_steps_per_s_threads'])} car-steps/s (target 4e5; "
+         f"open loop without callback {rate(m['car_steps_per_s_threads_no_callback'])})"),
         (f"MuJoCo full car ({v['joints']} joints, S4 at every corner), PDD at every corner in "
          "the control callback", f"{rate(v['steps_per_s_pdd_callback'])} steps/s (target 2e4)"),
         ("... the same model without callback (MuJoCo's own cost)",
@@ -63,17 +70,24 @@ def table(e, m, v, t):
 def topology_rows(t):
     """The topology search's rows: exact evaluations, the linear stage, the speed-up."""
     two, one = t["linear_N4_2_workers"], t["linear_N4_1_worker"]
-    rows = [("exact objective (J1-J3 and gradient) of S4's strut, one process",
-             f"{rate(t['exact_evals_per_s_S4'])} evaluations/s"),
+    x = t["exact_evals_per_s"]
+    rows = [("exact J1-J3 of S4's strut, compiled (values; batched)",
+             f"{rate(x['values'])} evaluations/s; {rate(x['values_batched'])} (target 2e4; "
+             f"Python route {rate(x['python_values'])}: {x['speedup_values']:g}x)"),
+            ("... with the exact gradient of six elements",
+             f"{rate(x['with_gradient'])} evaluations/s; {rate(x['with_gradient_batched'])} "
+             f"(target 5e3; Python route {rate(x['python_with_gradient'])}: "
+             f"{x['speedup_with_gradient']:g}x)"),
             (f"topology search, linear stage, every network of <= 4 elements ({two['networks']})"
              f", 2-worker LocalCluster", f"{two['wall_s']:g} s with the cluster's start "
-             f"({two['evals_per_s_per_worker']:g} evaluations/s per worker; target 120 s)"),
+             f"({two['evals_per_s_per_worker']:g} evaluations/s per worker)"),
             ("... 1 worker", f"{one['wall_s']:g} s: 2 workers {t['speedup_2_workers']:g}x "
              "(target 1.7x)")]
-    if "linear_N5_2_workers" in t:
-        five = t["linear_N5_2_workers"]
-        rows.append((f"... every network of <= 5 elements ({five['networks']}), 2 workers",
-                     f"{five['wall_s']:g} s (target 900 s)"))
+    for size, target in ((5, 60), (6, 600)):
+        if f"linear_N{size}_2_workers" in t:
+            r = t[f"linear_N{size}_2_workers"]
+            rows.append((f"... every network of <= {size} elements ({r['networks']}), 2 workers",
+                         f"{r['wall_s']:g} s (target {target} s)"))
     return rows
 
 

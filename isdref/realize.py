@@ -408,8 +408,10 @@ def realize(mech, values=None, check=True):
     """Reduce a mechanism to first-order form exactly (see the module docstring).
 
     The structural part (coordinate classes, free directions) depends on the graph
-    only and is computed once per graph; the numbers are assembled per call by the
-    compiled :func:`_core`.
+    only and is computed once per graph; the numbers are assembled per call by
+    :func:`_core`, run here by numpy (a car is realized once per build: compiling it
+    would cost a first simulation 10 s) and compiled where it runs thousands of times
+    (the exact design objective, :mod:`isdref._exact`).
 
     Parameters
     ----------
@@ -441,7 +443,7 @@ def realize(mech, values=None, check=True):
     if check:                                  # before the core inverts it
         Mdd = (args[0] + args[2].T @ (args[3][:, None] * args[2]))[np.ix_(D, D)]
         guards.check_mass_matrix(Mdd, list(mech.names) + [f"junction {k}" for k in st.dyn])
-    A, B, full_p, full_v, Mdd, Kr, Mfull, Cfull, Ps = _core(*args)
+    A, B, full_p, full_v, Mdd, Kr, Mfull, Cfull, Ps = _core.py_func(*args)
     if check:
         _check_exact(Mfull, Cfull, F, S)
         _check_held(W, Kr, springs + list(mech.extra_springs))

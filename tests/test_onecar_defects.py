@@ -2,6 +2,7 @@
 against an independent reference (the other engine, the Python model built by hand, an
 equivalent network), each failing on the code before its fix."""
 import json
+import math
 
 import numpy as np
 import pytest
@@ -110,9 +111,12 @@ def test_full_car_with_two_identical_branches_is_the_doubled_branch():
     r1 = vehiclelinear.rms(m1, m1.fixed_dampers(), ROAD, "identical")
     for k in r1:
         # the reduction by SVD rounds to ~1e-9 of the variance, 1e-8 of an RMS; roll is 0
-        # by symmetry and its RMS the square root of a round-off variance, ~sqrt(eps) x
-        # the scale of the angular outputs
-        tol = 1e-8 * r1[k] if r1[k] > 0 else 1e-7 * r1["pitch_acc"]
+        # by symmetry and its RMS the square root of a round-off variance: a Lyapunov
+        # solve of ~30 states leaves variances of up to ~n^2 eps of the largest angular
+        # one, so roll's RMS is at most sqrt(1e3 eps) = 4.7e-7 of pitch (an excited roll,
+        # with different tracks, is ~1e-1 of it)
+        round_off = math.sqrt(1e3 * np.finfo(float).eps) * r1["pitch_acc"]
+        tol = 1e-8 * r1[k] if r1[k] > 0 else round_off
         assert abs(r2[k] - r1[k]) <= tol, k
     # on identical tracks each corner of wang2024_full is the paper's quarter car
     car = quartercar.build("k1 | c | (k2 + b) | (k3 + b2)", vals)

@@ -64,16 +64,21 @@ and value sets found 158 instead of 160 classes for n = 5.
 """
 from __future__ import annotations
 
+import hashlib
 import itertools
+import json
+import os
 import re
 from collections import Counter
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cache
+from pathlib import Path
 
 import numpy as np
 
 from .errors import IsdrefError
+from .expr import format as format_expression, parse
 from .networks import Element, Parallel, Series, describe, elements, impedance, prune
 
 Network = Element | Series | Parallel
@@ -987,5 +992,64 @@ def equivalence_classes(networks: Iterable[Network]) -> list:
 
 @cache
 def _classes(n: int) -> tuple:
-    """Equivalence classes of the minimal networks with n elements (cached)."""
-    return tuple(equivalence_classes(_family(n, "minimal")))
+    """Equivalence classes of the minimal networks with n elements, cached in memory and
+    on disk (:func:`_classes_file`: the fits take half a minute for n = 5 and minutes
+    for n = 6; a stored file is used only if it partitions exactly this family)."""
+    family = _family(n, "minimal")
+    path = _classes_file(n)
+    stored = _read_classes(path, family)
+    if stored is not None:
+        return stored
+    classes = tuple(equivalence_classes(family))
+    _write_classes(path, classes)
+    return classes
+
+
+def _classes_file(n: int) -> Path:
+    """The file of n's classes: in this build's cache folder (:func:`isdref._jit.build_dir`),
+    named by a digest of the modules the classification runs and of isdref's and numpy's
+    versions (its fits draw from numpy's generator)."""
+    from . import __version__
+    from ._jit import build_dir
+    h = hashlib.sha256(f"isdref {__version__}; numpy {np.__version__}".encode())
+    for name in ("spnets", "networks", "expr"):
+        h.update((Path(__file__).parent / f"{name}.py").read_bytes())
+    return build_dir() / "spnets" / f"classes-{n}-{h.hexdigest()[:16]}.json"
+
+
+def _read_classes(path: Path, family) -> tuple | None:
+    """The classes stored at `path`: only from a regular file (not a link) whose checksum
+    matches its classes and whose classes hold every network of `family` exactly once;
+    else None (they are computed again)."""
+    try:
+        if path.is_symlink() or not path.is_file():
+            return None
+        data = json.loads(path.read_text(encoding="utf-8"))
+        if data["sha256"] != _checksum(data["classes"]):
+            return None
+        classes = tuple(tuple(placeholder(parse(text)) for text in cls)
+                        for cls in data["classes"])
+    except (OSError, ValueError, KeyError, TypeError, IsdrefError):
+        return None
+    members = [net for cls in classes for net in cls]
+    if not members or len(set(members)) != len(members) or set(members) != set(family):
+        return None
+    return classes
+
+
+def _checksum(texts) -> str:
+    return hashlib.sha256(json.dumps(texts).encode()).hexdigest()
+
+
+def _write_classes(path: Path, classes: tuple) -> None:
+    """Store classes atomically (a temporary file in the same folder, then a rename); a
+    folder that cannot be written only costs the next run the fits again."""
+    texts = [[format_expression(name_elements(net, ())) for net in cls] for cls in classes]
+    text = json.dumps({"sha256": _checksum(texts), "classes": texts})
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp.write_text(text, encoding="utf-8")
+        os.replace(tmp, path)
+    except OSError:
+        tmp.unlink(missing_ok=True)

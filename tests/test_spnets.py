@@ -7,6 +7,7 @@ same-kind pairs in series or parallel on the node graph, and finds redundant
 parameters from finite differences of the impedance coefficients.
 """
 import itertools
+import json
 from fractions import Fraction
 
 import numpy as np
@@ -485,3 +486,33 @@ def test_no_family_spans_two_kind_splits_n4():
 def test_no_family_spans_two_kind_splits_n5():
     for a, b in _cross_kind_pairs(5):
         assert not SP.same_family(a.net, b.net), (a.expression, b.expression)
+
+
+def test_classes_are_stored_and_a_damaged_store_is_computed_again(tmp_path, monkeypatch):
+    # the fits of n >= 5 take minutes: their classes are kept on disk, and read back only
+    # when the file is a regular one, its checksum holds and it partitions the family
+    monkeypatch.setattr(SP, "_classes_file", lambda n: tmp_path / f"classes-{n}.json")
+    SP._classes.cache_clear()
+    try:
+        fresh = SP._classes(4)
+        path = tmp_path / "classes-4.json"
+        family = SP._family(4, "minimal")
+        assert SP._read_classes(path, family) == fresh
+        data = json.loads(path.read_text())
+        damaged = {"sha256": data["sha256"], "classes": data["classes"][1:]}
+        for text in ("{", json.dumps(damaged), json.dumps({**data, "classes": data["classes"]
+                                                           + [data["classes"][0]]})):
+            path.write_text(text)
+            assert SP._read_classes(path, family) is None
+        resealed = {**damaged, "sha256": SP._checksum(damaged["classes"])}
+        path.write_text(json.dumps(resealed))          # a whole class missing: not the family
+        assert SP._read_classes(path, family) is None
+        target = tmp_path / "elsewhere.json"
+        target.write_text(json.dumps(data))
+        path.unlink()
+        path.symlink_to(target)
+        assert SP._read_classes(path, family) is None
+        SP._classes.cache_clear()
+        assert SP._classes(4) == fresh and not path.is_symlink()    # computed, stored
+    finally:
+        SP._classes.cache_clear()

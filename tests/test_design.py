@@ -120,3 +120,33 @@ def test_every_gradient_handed_to_scipy_is_contiguous(monkeypatch):
     design.optimize_h2("S0", ["k1", "c"], constraints="paper", starts=1)
     design.optimize_h2("S0", ["k1", "c"], starts=1)
     assert seen and all(seen)
+
+
+LITERATURE_ROAD = Road(kind="white-velocity", speed=25.0, gq=5e-7 / 0.1**2)   # layouts.toml
+
+
+@pytest.mark.parametrize("name", ["conventional", "parallel", "series", "tid"])
+def test_literature_defaults_said_j1_optimal_are(name):
+    # layouts.toml calls these defaults J1-optimal at k = 60 kN/m: no search beats them
+    # (beyond their rounding); the earlier tid defaults were 5.0 % above the optimum
+    car = quartercar.build(name)
+    free = [e for e in car.layout.elements if e != "k"]
+    J0 = linear.stationary_rms(car, car.c, LITERATURE_ROAD)["J1"]
+    r = design.optimize_h2(name, free, road=LITERATURE_ROAD, starts=12)
+    assert r.J1 >= J0 * (1 - 1e-6) and r.J1 == pytest.approx(J0, rel=1e-5)
+
+
+@pytest.mark.parametrize("name, bound", [("relaxed-parallel", 1e6), ("damper-series-kb", 1.0)])
+def test_layouts_without_an_interior_optimum_end_on_their_k2_bound(name, bound):
+    # relaxed-parallel improves as k2 grows (towards the parallel layout), damper-series-kb
+    # as k2 -> 0 (towards the series layout; 1 N/m is the least value the search keeps)
+    free = ["k2", "c", "b"]
+    r = design.optimize_h2(name, free, road=LITERATURE_ROAD, starts=12)
+    assert r.params["k2"] == pytest.approx(bound, rel=1e-9)
+    if name == "relaxed-parallel":
+        wider = design.optimize_h2(name, free, {"k2": (0.0, 1e7)}, road=LITERATURE_ROAD,
+                                   starts=12)
+        assert wider.J1 < r.J1 * (1 - 1e-2)
+    else:
+        series = design.optimize_h2("series", ["c", "b"], road=LITERATURE_ROAD)
+        assert r.J1 == pytest.approx(series.J1, rel=1e-5)

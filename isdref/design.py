@@ -21,7 +21,7 @@ import time
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
-from scipy.optimize import minimize
+from scipy.optimize import minimize, nnls
 
 from . import linear, paper, quartercar
 from ._exact import Objective
@@ -52,8 +52,9 @@ class DesignResult:
     starts, n_evals : int
     seconds : float
     converged : bool
-        The best start's optimizer reported convergence, or its projected gradient
-        (objective scaled to 1, log coordinates scaled to [0, 1]) is below 1e-6.
+        The best start's optimizer reported convergence, or the optimum satisfies the
+        first-order (KKT) conditions to 1e-6 (objective scaled to 1, log coordinates
+        scaled to [0, 1]: :func:`kkt_residual`).
     message : str
     limits : dict
         The constraints' bounds.
@@ -112,6 +113,33 @@ class _Point:
 
     def __iter__(self):
         return iter((self[0], self[1]))
+
+
+def kkt_residual(g, u, active):
+    """How far a point is from the first-order (KKT) conditions of a minimum.
+
+    Parameters
+    ----------
+    g : ndarray, (n,)
+        Gradient of the objective in the search's coordinates u in [0, 1]^n.
+    u : ndarray, (n,)
+        The point; a coordinate at 0 or 1 lies on its bound.
+    active : sequence of ndarray, (n,)
+        Gradients of the constraints c_i(u) >= 0 that hold with equality there.
+
+    Returns
+    -------
+    float
+        The largest component of g that no combination of the active constraints'
+        and bounds' gradients with non-negative multipliers balances (0 at a KKT
+        point; the projected gradient when nothing is active).
+    """
+    columns = list(active) + [np.eye(len(u))[j] for j in np.flatnonzero(u <= 0.0)] + [
+        -np.eye(len(u))[j] for j in np.flatnonzero(u >= 1.0)]
+    if not columns:
+        return float(np.abs(g).max())
+    lam, _ = nnls(np.array(columns).T, np.asarray(g, dtype=float))
+    return float(np.abs(g - np.array(columns).T @ lam).max())
 
 
 def _contiguous(jac):
@@ -284,19 +312,20 @@ def optimize_h2(layout, free, bounds=None, minimize_what="J1", values=None, road
                              f"starts; the last refused: {refused[0] if refused else '?'}")
     (_, r, (J, grad)) = best
     x, success = r.x, r.success
-    u_seen = _best_seen(cache, i_obj, limits)
+    # SLSQP may end above a point it passed (it is not monotone): keep the best point
+    # evaluated that is no less feasible than its end (trading a bound's 1e-6 tolerance for
+    # objective would only end off the bound), judged converged by the KKT conditions
+    u_seen = _best_seen(cache, i_obj, limits, _violation(J, limits))
     if u_seen is not None and cache[u_seen][0][i_obj] < J[i_obj] * (1 - 1e-12):
-        # SLSQP may end above a point it passed (it is not monotone): keep the best point
-        # evaluated, judged converged only by its projected gradient
         x, success = np.array(u_seen), False
         J, grad = cache[u_seen]
     theta = scale(x)
-    g = grad[i_obj] * dtheta(x) / norm                        # projected gradient at the bounds
-    g = np.where(((x <= 0) & (g > 0)) | ((x >= 1) & (g < 0)), 0.0, g)
-    converged = bool(success or np.abs(g).max() < 1e-6)
+    near = {n: lim for n, lim in limits.items() if J[OBJECTIVES.index(n)] >= (1 - 1e-3) * lim}
+    g = grad[i_obj] * dtheta(x) / norm
+    balance = [-grad[OBJECTIVES.index(n)] * dtheta(x) / lim for n, lim in near.items()]
+    converged = bool(success or kkt_residual(g, x, balance) < 1e-6)
     params = {**car0.params, **dict(zip(free, theta.tolist()))}
-    active = [f"{n} <= {lim:.5g}" for n, lim in limits.items()
-              if J[OBJECTIVES.index(n)] >= (1 - 1e-3) * lim]
+    active = [f"{n} <= {lim:.5g}" for n, lim in near.items()]
     feasible = all(J[OBJECTIVES.index(n)] <= lim * (1 + FEASIBLE_RTOL)
                    for n, lim in limits.items())
     best = quartercar.build(car0.layout, params, car0.vehicle)
@@ -332,14 +361,17 @@ def _bounds(lay, free, given):
     return np.array(lower), np.array(upper)
 
 
-def _best_seen(cache, i_obj, limits):
+def _best_seen(cache, i_obj, limits, slack):
     """The evaluated point (scaled coordinates) with the least objective among those
-    within every bound, or None."""
-    rows = [OBJECTIVES.index(n) for n in limits]
-    lims = np.array(list(limits.values()))
+    within every bound to `slack` relative, or None."""
     ok = [(val[0][i_obj], u) for u, val in cache.items() if val is not None
-          and np.all(val[0][rows] <= lims * (1 + FEASIBLE_RTOL))]
+          and _violation(val[0], limits) <= slack]
     return min(ok)[1] if ok else None
+
+
+def _violation(J, limits):
+    """The largest relative excess of J over its bounds (0 when every bound holds)."""
+    return max([0.0] + [J[OBJECTIVES.index(n)] / lim - 1.0 for n, lim in limits.items()])
 
 
 def _start_bounds(free, lower, upper, given):

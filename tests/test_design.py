@@ -150,3 +150,26 @@ def test_layouts_without_an_interior_optimum_end_on_their_k2_bound(name, bound):
     else:
         series = design.optimize_h2("series", ["c", "b"], road=LITERATURE_ROAD)
         assert r.J1 == pytest.approx(series.J1, rel=1e-5)
+
+
+def test_kkt_residual_balances_active_constraints_and_bounds_only():
+    # minimum of f = u0 + u1 on c(u) = u0 + 2 u1 - 1 >= 0 with u in [0, 1]: u = (0, 0.5),
+    # where g = (1, 1) = 0.5 grad c + 0.5 e0 (the bound u0 >= 0)
+    g, grad_c = np.array([1.0, 1.0]), np.array([1.0, 2.0])
+    assert design.kkt_residual(g, np.array([0.0, 0.5]), [grad_c]) < 1e-12
+    assert design.kkt_residual(g, np.array([0.2, 0.4]), [grad_c]) > 0.1    # u0 could fall
+    assert design.kkt_residual(-g, np.array([0.0, 0.5]), [grad_c]) > 0.1   # wrong sign
+    assert design.kkt_residual(g, np.array([0.3, 0.3]), []) == 1.0         # nothing active
+
+
+def test_a_constrained_optimum_stays_on_its_bound_and_is_judged_converged():
+    # the best evaluated point used to replace SLSQP's end when it was lower by trading the
+    # 1e-6 tolerance of J3's bound: it ended off the bound and 'not converged'
+    from isdref import topology
+    s = topology.Settings(max_elements=2)
+    bounds, start = topology._bounds_and_start("k1 | c | (k2 + c2)")
+    r = design.optimize_h2("k1 | c | (k2 + c2)", list(bounds), bounds, "J1", start, s.road,
+                           constraints=s.limits(), starts=4, seed=0)
+    lim = s.limits()["J3"]
+    assert r.converged and r.active_constraints == [f"J3 <= {lim:.5g}"]
+    assert abs(r.J3 / lim - 1) < 1e-9

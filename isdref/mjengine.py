@@ -438,6 +438,13 @@ class BatchModel:
             Per car: body acceleration, travel, tire load, damper command at t_0 .. t_{n-1}.
         """
         z = np.asarray(z, dtype=float)
+        N = len(self.layouts)
+        if not (z.ndim in (2, 3) and z.shape[-2] == N and z.shape[-1] >= 2
+                and z.shape[0] >= 1 and np.all(np.isfinite(z))):
+            raise IsdrefError(f"z must be finite road samples of shape ({N}, n + 1) or "
+                              f"(R, {N}, n + 1) with n >= 1, got shape {z.shape}")
+        if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
+            raise IsdrefError(f"threads must be a positive integer, got {threads!r}")
         ctrls = [controllers.for_car(law, lay.car, **options) for lay in self.layouts]
         sensors = [[f"{s}_{i}" for s in SENSORS] for i in range(len(self.layouts))]
         out = _run(self.model, self.layouts, ctrls, z if z.ndim == 3 else z[None], self.dt,

@@ -63,3 +63,13 @@ def test_several_rollouts_need_the_native_callback():
     z = np.array([_road(20, 0)[None]] * 2)
     with pytest.raises(IsdrefError, match="native"):
         batch.run(z, native=False)
+
+
+@pytest.mark.parametrize("z, threads, words", [
+    (np.zeros((2, 10)), 1, "shape"), (np.zeros(10), 1, "shape"), (np.zeros((1, 1)), 1, "n >= 1"),
+    (np.full((1, 10), np.nan), 1, "finite"), (np.zeros((1, 10)), 0, "threads"),
+    (np.zeros((1, 10)), 1.5, "threads")])
+def test_batch_runs_refuse_bad_roads_and_thread_counts(z, threads, words):
+    batch = mjengine.BatchModel("S0", [{}], DT)
+    with pytest.raises(IsdrefError, match=words):
+        batch.run(z, threads=threads)

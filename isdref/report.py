@@ -96,7 +96,11 @@ INTERPRETATIONS = {
     "gravity": "left out; coordinates are deviations from static equilibrium",
     "body-acceleration gain (Fig. 5)": "|Z_s''/Z_r'| in 1/s; for PDD the cross-spectral (H1) "
                                        "estimate from simulation",
-    "J constraints": "absolute reading (J3 <= 1216.7 N) unless stated",
+    "J constraints": "the exact stages (design, topology) take eq. 23's bounds as printed "
+                     "(absolute: J3 <= 1216.7 N); the PDD design problem is solved under both "
+                     "readings here, and isdref optimize defaults to the relative one (J1 and "
+                     "J3 bounds scaled by S0's on the same roads, the reading under which it "
+                     "is feasible)",
     "baseline laws": "ideal two-state dampers (no lag) with S4's cmin/cmax; ADD/SH-ADD use the "
                      "body acceleration measured with the damper at its last command; SH-ADD "
                      "alpha = 2 pi 1.5 rad/s",

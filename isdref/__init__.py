@@ -10,13 +10,15 @@ The public API (typed results with ``to_dict()`` and ``to_frame()``):
 * :func:`parse`, :func:`layout`, :data:`registry` -- the network language and the
   registry of named layouts;
 * :func:`quarter_car`, :class:`Road` -- the model and the road;
+* :func:`read_profile`, :class:`MeasuredRoad`, :func:`classify_profile`,
+  :func:`synthesize_profile` -- measured roads: read, drive, ISO 8608 class;
 * :func:`linear_rms` -- exact stationary RMS and modes;
 * :func:`simulate` -- fast engine or MuJoCo, any damping law;
 * :func:`optimize_h2`, :func:`optimize_pdd` -- exact linear design, the paper's PIO problem;
 * :func:`write_report` -- the validation report.
 
 Modules by topic: :mod:`expr`, :mod:`networks`, :mod:`registry`, :mod:`realize`,
-:mod:`quartercar`, :mod:`road`, :mod:`linear`, :mod:`controllers`, :mod:`engine`,
+:mod:`quartercar`, :mod:`road`, :mod:`roadprofile`, :mod:`linear`, :mod:`controllers`, :mod:`engine`,
 :mod:`mjcf`, :mod:`mjengine`, :mod:`crosscheck`, :mod:`design`, :mod:`optimize`,
 :mod:`table2`, :mod:`figures`, :mod:`standard`, :mod:`report`, :mod:`cli`.
 """
@@ -24,11 +26,14 @@ Modules by topic: :mod:`expr`, :mod:`networks`, :mod:`registry`, :mod:`realize`,
 import importlib
 
 __version__ = "0.1.0"
-__all__ = ["LinearResult", "Road", "SimulationResult", "layout", "linear_rms", "optimize_h2",
-           "optimize_pdd", "parse", "quarter_car", "registry", "simulate", "write_report"]
+__all__ = ["LinearResult", "MeasuredRoad", "Road", "SimulationResult", "classify_profile",
+           "layout", "linear_rms", "optimize_h2", "optimize_pdd", "parse", "quarter_car",
+           "read_profile", "registry", "simulate", "synthesize_profile", "write_report"]
 # the API is imported on first use (PEP 562), so that ``isdref`` and its command line
 # start fast; ``isdref.<name>`` works as if imported here
-_HOME = {"parse": "expr", "Road": "road", "registry": None}
+_HOME = {"parse": "expr", "Road": "road", "registry": None,
+         **dict.fromkeys(("MeasuredRoad", "classify_profile", "read_profile",
+                          "synthesize_profile"), "roadprofile")}
 
 
 def __getattr__(name):

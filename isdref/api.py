@@ -29,6 +29,7 @@ from . import engine, linear, quartercar, registry
 from .errors import IsdrefError
 from .registry import Layout
 from .road import Road
+from .roadprofile import MeasuredRoad
 
 if TYPE_CHECKING:
     from .design import DesignResult
@@ -201,7 +202,10 @@ def _checked_layout(layout):
     return layout
 
 
-def _checked_road(road):
+def _checked_road(road, measured=False):
+    """The road (default: grade C at 20 m/s); a MeasuredRoad where `measured` allows one."""
+    if measured and isinstance(road, MeasuredRoad):
+        return road
     if road is None:
         return Road()
     if not isinstance(road, Road):
@@ -286,8 +290,8 @@ def linear_rms(layout: str | Layout, values: dict | None = None, road: Road | No
 
 def simulate(layout: str | Layout, values: dict | None = None, law: str | None = None,
              seeds: Iterable[int] = (0,), duration: float = 100.0, dt: float = 1e-3,
-             road: Road | None = None, engine_name: str = "fast", warmup: float = 0.0,
-             vehicle: str | None = None,
+             road: Road | MeasuredRoad | None = None, engine_name: str = "fast",
+             warmup: float = 0.0, vehicle: str | None = None,
              **options: object) -> SimulationResult:
     """Simulate a strut with a damping law in the fast engine or in MuJoCo.
 
@@ -305,8 +309,8 @@ def simulate(layout: str | Layout, values: dict | None = None, law: str | None =
         Simulated time, s.
     dt : float
         RK4 step, s.
-    road : Road, optional
-        Default: grade C at 20 m/s (eq. 14).
+    road : Road or MeasuredRoad, optional
+        Default: grade C at 20 m/s (eq. 14). A measured road is one path: give one seed.
     engine_name : {'fast', 'mujoco'}
         The batched compiled RK4 engine or MuJoCo with control callbacks.
     warmup : float
@@ -331,7 +335,7 @@ def simulate(layout: str | Layout, values: dict | None = None, law: str | None =
     from . import mjengine
     lay = quartercar.resolve(_checked_layout(layout))
     law = law or lay.law
-    road = _checked_road(road)
+    road = _checked_road(road, measured=True)
     seeds = _checked_seeds(seeds)
     values = _checked_values(values)
     if engine_name == "mujoco":

@@ -103,9 +103,9 @@ def _add_layout_args(p, required=True, vehicle_help=None, layout_help=None):
 
 def _add_road_args(p):
     from .road import KINDS
-    p.add_argument("--road", choices=KINDS, default="filtered",
+    p.add_argument("--road", choices=KINDS,
                    help="filtered white noise (eq. 14) or road velocity white noise (filtered)")
-    p.add_argument("--grade", type=_grade, default="C", help="ISO 8608 road grade A..H (C)")
+    p.add_argument("--grade", type=_grade, help="ISO 8608 road grade A..H (C)")
     p.add_argument("--gq", type=_positive, metavar="GQ",
                    help="roughness Gq(n0) in m^3 at n0 = 0.1 1/m, overriding --grade (a road "
                         "G(n) = kappa n^-2 has Gq = kappa / n0^2)")
@@ -126,7 +126,21 @@ def _layout(args, required=True):
 
 
 def _road(args):
-    return Road(grade=args.grade, speed=args.speed, gq=args.gq, kind=args.road)
+    """The random road of --road, --grade, --gq and --speed, or the measured road of
+    --road-file (which takes none of the first three)."""
+    if getattr(args, "road_file", None) is None:
+        return Road(grade=args.grade or "C", speed=args.speed, gq=args.gq,
+                    kind=args.road or "filtered")
+    from . import roadprofile
+    given = [f"--{n}" for n in ("road", "grade", "gq") if getattr(args, n) is not None]
+    if given:
+        raise IsdrefError(f"--road-file is a measured road; {', '.join(given)} apply to a random "
+                          "road only")
+    if args.seeds is not None:
+        raise IsdrefError("--road-file is one road path: --seeds does not apply")
+    track = int(args.track) if args.track.isdigit() else args.track
+    return roadprofile.MeasuredRoad(roadprofile.read_profile(args.road_file), args.speed, track,
+                                    args.road_start)
 
 
 def _vehicle(args):
@@ -252,12 +266,21 @@ def _cmd_simulate(args):
         _print_simulate(out)
 
 
+def _road_line(road):
+    """The road of an output, in words."""
+    if road["kind"] == "profile":
+        iso = road["iso8608"]
+        cls = (f"ISO 8608 class {iso['iso_class']}, Gd(n0) {iso['gd_n0']:.3g} m^3"
+               if "iso_class" in iso else "not classifiable")
+        return (f"measured road {road['source']} (track {road['track']}, {cls}, sha256 "
+                f"{road['sha256'][:12]}) from {road['start_m']:g} m at {road['speed']:g} m/s")
+    return f"{road['kind']} road, Gq {road['gq']:.3g} m^3 at {road['speed']:g} m/s"
+
+
 def _print_simulate(out):
     n = len(out["seeds"])
     print(f"{out['structure']} with {out['controller']} ({out['engine']}): {n} seed(s) x "
-          f"{out['duration']:g} s, "
-          f"dt = {out['dt']:g} s, {out['road']['kind']} road, Gq {out['road']['gq']:.3g} m^3 at "
-          f"{out['road']['speed']:g} m/s")
+          f"{out['duration']:g} s, dt = {out['dt']:g} s, {_road_line(out['road'])}")
     print("  " + _car_line(out["vehicle"], out["parameters"]))
     units = {"J1": "m/s^2", "J2": "m", "J3": "N"}
     names = {"J1": "RMS body acceleration", "J2": "RMS working space",
@@ -278,6 +301,33 @@ def _print_simulate(out):
               f"{w['damping_ratio']:.2g} at every damper setting {w['settings']} ({settle}): "
               "where it is excited, the RMS grows with duration instead of settling; see the "
               "growth ratio above")
+
+
+def _cmd_road_classify(args):
+    from . import roadprofile
+    profile = roadprofile.read_profile(args.path)
+    tracks = profile.tracks if args.track is None else \
+        [profile.tracks[profile.track_index(int(args.track) if args.track.isdigit()
+                                            else args.track)]]
+    res = [roadprofile.classify_profile(profile, t) for t in tracks]
+    if args.json:
+        print(strictjson.dumps({"profile": profile.to_dict(),
+                                "tracks": [r.to_dict() for r in res]}))
+    else:
+        print(f"{profile.source}: {profile.length:g} m, {profile.distance.size} points at "
+              f"{profile.spacing:g} m{' (resampled to uniform spacing)' if profile.resampled else ''}"
+              f", sha256 {profile.digest[:12]}")
+        for r in res:
+            print(r.to_text())
+
+
+def _cmd_road_make(args):
+    from . import roadprofile
+    from .road import GRADES
+    gd = GRADES[args.iso_class] if args.iso_class else args.gd
+    profile = roadprofile.synthesize_profile(gd, args.length, args.spacing, args.seed, args.waviness)
+    path = roadprofile.write_profile(profile, args.out)
+    print(f"wrote {path}: {profile.source}")
 
 
 def _warn(messages):
@@ -636,7 +686,36 @@ def make_parser():
                    help="evaluate the law per RK4 stage or per step (stage)")
     p.add_argument("--engine", choices=("fast", "mujoco"), default="fast",
                    help="the batched RK4 engine or MuJoCo with control callbacks (fast)")
+    p.add_argument("--road-file", metavar="CSV",
+                   help="drive a measured profile (distance_m, then one or two tracks' "
+                        "elevations; see 'isdref road classify') at --speed instead of a "
+                        "random road")
+    p.add_argument("--track", default="0", metavar="NAME|INDEX",
+                   help="--road-file: the track under the wheel (0, the first)")
+    p.add_argument("--road-start", type=_finite_nonneg, default=0.0, metavar="M",
+                   help="--road-file: distance into the profile where the run starts, m (0)")
     p.set_defaults(func=_cmd_simulate)
+    p = sub.add_parser("road", help="ISO 8608 classification of a measured road profile, or a "
+                       "synthesized profile of known class")
+    rsub = p.add_subparsers(dest="road_command", required=True, parser_class=_Parser)
+    q = rsub.add_parser("classify", help="Gd(n0), waviness and ISO 8608 class of a CSV profile")
+    q.add_argument("path", help="CSV: distance_m, then one or two tracks' elevations (a name "
+                   "ending in _mm is in millimetres)")
+    q.add_argument("--track", default=None, metavar="NAME|INDEX",
+                   help="the track to classify (default: every track)")
+    q.add_argument("--json", action="store_true", help="print one JSON object")
+    q.set_defaults(func=_cmd_road_classify)
+    q = rsub.add_parser("make", help="write a synthesized profile of known ISO 8608 PSD")
+    level = q.add_mutually_exclusive_group(required=True)
+    level.add_argument("--iso-class", type=_grade, metavar="A..H",
+                       help="the class's geometric mean Gd(n0)")
+    level.add_argument("--gd", type=_positive, metavar="GD", help="Gd(n0) in m^3 (ISO 8608)")
+    q.add_argument("--length", type=_positive, default=1000.0, help="m (1000)")
+    q.add_argument("--spacing", type=_positive, default=0.1, help="m (0.1)")
+    q.add_argument("--waviness", type=_positive, default=2.0, help="w (2)")
+    q.add_argument("--seed", type=_seed, default=0, help="phase seed (0)")
+    q.add_argument("--out", required=True, help="the CSV file to write (must not exist)")
+    q.set_defaults(func=_cmd_road_make)
     p = sub.add_parser("vehicle", help="a half or full car with a strut and a law at every "
                        "corner: both engines, ISO 2631 comfort, the linear reference")
     p.add_argument("kind", choices=("half", "full"))

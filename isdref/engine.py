@@ -305,8 +305,9 @@ def simulate(structure, param_sets=None, law="pdd", seeds=(0,), duration=100.0, 
         Road seeds (common to every parameter set).
     duration, dt : float
         Simulated time and RK4 step in s.
-    road : road.Road, optional
-        Road model (default grade C at 20 m/s).
+    road : road.Road or roadprofile.MeasuredRoad, optional
+        Road model (default grade C at 20 m/s), or a measured profile at a speed (one
+        path: one seed, which only labels the run).
     warmup : float
         Initial seconds left out of the RMS and statistics.
     record_every : int
@@ -358,6 +359,11 @@ def simulate(structure, param_sets=None, law="pdd", seeds=(0,), duration=100.0, 
     cp = np.array([c.as_array() for c in ctrls])
     n_steps = int(round(duration / dt))
     warm = int(round(warmup / dt))
+    measured = measured_path(road, seeds, n_steps, dt)
+    if measured is not None:
+        if road_paths is not None:
+            raise IsdrefError("give a measured road or road_paths, not both")
+        road_paths = measured
     if road_paths is not None:
         road_paths = np.asarray(road_paths, dtype=float)
         if road_paths.shape != (S, n_steps + 1) or not np.all(np.isfinite(road_paths)):
@@ -403,6 +409,23 @@ def simulate(structure, param_sets=None, law="pdd", seeds=(0,), duration=100.0, 
         res.t = np.arange(n_rec) * record_every * dt
         res.history = rec.reshape(P, S, 4, n_rec)
     return res
+
+
+def measured_path(road, seeds, n_steps, dt):
+    """The road path (1, n_steps + 1) of a measured road (None for a random one).
+
+    Raises
+    ------
+    IsdrefError
+        More than one seed (a measured road is one path), or a run longer than the profile.
+    """
+    from .roadprofile import MeasuredRoad
+    if not isinstance(road, MeasuredRoad):
+        return None
+    if len(seeds) != 1:
+        raise IsdrefError(f"a measured road is one path: give one seed (it only labels the "
+                          f"run), not {len(seeds)}")
+    return road.path(n_steps, dt)[None, :]
 
 
 def damper_settings(ctrl):

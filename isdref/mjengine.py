@@ -528,12 +528,14 @@ def simulate(structure, values=None, law="passive", seeds=(0,), duration=100.0, 
     car = mjcf.layout(structure, values, vehicle=vehicle).car
     ctrl = controllers.for_car(law, car, **options)
     warnings = engine.check_step([car], [ctrl], dt)
+    measured = engine.measured_path(road, seeds, n_steps, dt)
     hist = []
     for seed in seeds:
-        z = RoadStream(road, dt, np.random.default_rng(int(seed))).take(n_steps, include_start=True)
+        z = measured[0] if measured is not None else \
+            RoadStream(road, dt, np.random.default_rng(int(seed))).take(n_steps, include_start=True)
         hist.append(simulate_path(car.layout, z, dt, law, car.params, vehicle=vehicle,
                                   **options))
     res = engine.result_from_histories(hist, dt, ctrl.cmin, ctrl.cmax, seeds, warmup)
-    engine.check_result(res, road)
+    engine.check_result(res, road if measured is None else None)
     res.warnings = warnings
     return res

@@ -245,7 +245,8 @@ def _cmd_simulate(args):
         values[layout.controlled] = args.damping
     seeds = list(range(args.seeds)) if args.seeds is not None else [args.seed]
     road, vehicle = _road(args), _vehicle(args)
-    options = {"s1_loop": args.s1_loop, "update": args.update}
+    options = {"s1_loop": args.s1_loop, "update": args.update, "tau": args.damper_lag,
+               "f_max": math.inf if args.force_limit is None else args.force_limit}
     if args.engine == "mujoco":
         res = mjengine.simulate(layout, values, law, seeds, args.duration, args.dt, road,
                                 warmup=args.warmup, vehicle=vehicle, **options)
@@ -289,6 +290,11 @@ def _print_simulate(out):
         band = f"   5-95 %: [{out['band'][k][0]:.5g}, {out['band'][k][1]:.5g}]" if n > 1 else ""
         print(f"  {k}  {names[k]:24s} {out[k]:11.5g} {units[k]:6s}{band}")
     st = out["controller_stats"]
+    o = out["options"]
+    if o["tau"] > 0 or o["f_max"] != math.inf:
+        print(f"  damper dynamics: lag tau = {o['tau']:g} s, force limit "
+              f"{'none' if o['f_max'] == math.inf else format(o['f_max'], 'g') + ' N'} (the "
+              "statistics below are of the realized coefficient)")
     print(f"  damper: {100 * st['frac_at_cmin']:.1f} % at cmin, {100 * st['frac_between']:.1f} % "
           f"between, {100 * st['frac_at_cmax']:.1f} % at cmax; {st['switches_per_s']:.3g} "
           f"switches/s; RMS jerk {st['jerk_rms']:.4g} m/s^3")
@@ -686,6 +692,11 @@ def make_parser():
                    help="evaluate the law per RK4 stage or per step (stage)")
     p.add_argument("--engine", choices=("fast", "mujoco"), default="fast",
                    help="the batched RK4 engine or MuJoCo with control callbacks (fast)")
+    p.add_argument("--damper-lag", type=_finite_nonneg, default=0.0, metavar="TAU",
+                   help="the controlled damper follows its command with a first-order lag of "
+                        "TAU s (0: at once)")
+    p.add_argument("--force-limit", type=_positive, metavar="F",
+                   help="the controlled damper's force saturates at F N (default: no limit)")
     p.add_argument("--road-file", metavar="CSV",
                    help="drive a measured profile (distance_m, then one or two tracks' "
                         "elevations; see 'isdref road classify') at --speed instead of a "

@@ -33,6 +33,16 @@ Laws:
   Control 129(4)): cmax if (acc^2 - alpha^2 vs^2 <= 0 and vs v > 0) or
   (acc^2 - alpha^2 vs^2 > 0 and acc v > 0), else cmin; alpha is the cross-over
   frequency between the two laws in rad/s (isdref's default: 2 pi 1.5 Hz).
+
+Damper dynamics (:class:`Controller` ``tau``, ``f_max``; both engines): a law gives the
+*command*; a real damper follows it with a first-order lag of its coefficient,
+c' = (c_cmd - c) / tau (valve and fluid dynamics; tau of 5-40 ms is typical of
+magnetorheological and valve dampers, e.g. Koo et al. 2004, J. Vib. Acoust. 126(4)), and
+its force saturates, abs(c v) <= f_max. The fast engine integrates c with the strut's states
+(one RK4 state more); MuJoCo's damper actuator does the same with ``dyntype="filter"`` and
+``forcerange``. The measurements a law reads (ADD's acceleration, S1's lagged force) see
+the realized damper force; the statistics and histories record the realized coefficient.
+tau = 0 and f_max = inf are the ideal damper: today's arithmetic, bit for bit.
 """
 from __future__ import annotations
 
@@ -53,10 +63,12 @@ class Slot(IntEnum):
     C_FIXED = 2         # N s/m, the passive law's
     V_TOL = 3           # m/s, PDD's transition band
     ALPHA = 4           # rad/s, SH-ADD's cross-over
+    TAU = 5             # s, the damper's first-order lag (0: none)
+    F_MAX = 6           # N, the damper's force limit (inf: none)
 
 
 N_SLOTS = len(Slot)
-CMIN, CMAX, C_FIXED, V_TOL, ALPHA = (int(s) for s in Slot)
+CMIN, CMAX, C_FIXED, V_TOL, ALPHA, TAU, F_MAX = (int(s) for s in Slot)
 LAWS = ("passive", "pdd", "skyhook", "groundhook", "add", "sh-add")
 PASSIVE, PDD, SKYHOOK, GROUNDHOOK, ADD, SH_ADD = range(len(LAWS))
 S1_LOOP = ("exact", "lagged")       # S1 algebraic loop: solved exactly / last-step acceleration
@@ -131,6 +143,10 @@ class Controller:
         How the PDD law resolves F_T's dependence on the accelerations (S1).
     update : {'stage', 'step'}
         Evaluate the law at every integrator stage or hold it over each step.
+    tau : float
+        Time constant of the damper's first-order lag, s (0: it follows its command).
+    f_max : float
+        Largest force of the controlled damper, N (inf: no limit).
     """
 
     law: str = "pdd"
@@ -141,6 +157,8 @@ class Controller:
     alpha: float = 2.0 * math.pi * 1.5
     s1_loop: str = "exact"
     update: str = "stage"
+    tau: float = 0.0
+    f_max: float = math.inf
 
     def __post_init__(self):
         if self.law not in LAWS:
@@ -153,8 +171,19 @@ class Controller:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise IsdrefError(f"controller {name} must be a finite number >= 0, got {value!r}")
+        if not (isinstance(self.tau, (int, float)) and math.isfinite(self.tau)
+                and self.tau >= 0):
+            raise IsdrefError(f"the damper lag tau must be a finite number >= 0 s, got "
+                              f"{self.tau!r}")
+        if not (isinstance(self.f_max, (int, float)) and self.f_max > 0):   # inf allowed
+            raise IsdrefError(f"the damper force limit f_max must be > 0 N, got {self.f_max!r}")
         if self.cmin > self.cmax:
             raise IsdrefError(f"cmin ({self.cmin:g}) must not exceed cmax ({self.cmax:g})")
+
+    @property
+    def ideal(self):
+        """True for a damper without lag and force limit."""
+        return self.tau == 0.0 and self.f_max == math.inf
 
     @property
     def index(self):
@@ -164,8 +193,8 @@ class Controller:
     def as_array(self):
         """The parameters in the order of :class:`Slot`, for the compiled kernels."""
         out = np.empty(N_SLOTS)
-        out[[CMIN, CMAX, C_FIXED, V_TOL, ALPHA]] = (self.cmin, self.cmax, self.c_fixed,
-                                                    self.v_tol, self.alpha)
+        out[[CMIN, CMAX, C_FIXED, V_TOL, ALPHA, TAU, F_MAX]] = (
+            self.cmin, self.cmax, self.c_fixed, self.v_tol, self.alpha, self.tau, self.f_max)
         return out
 
     def __call__(self, x, v, vs, vu, f0, slope, acc):

@@ -21,6 +21,7 @@ structure in a batch.
 """
 from __future__ import annotations
 
+import math
 import os
 import sys
 import time
@@ -31,7 +32,7 @@ import numpy as np
 
 from ._jit import njit
 from . import controllers, guards, kernelgen, quartercar
-from .controllers import ALPHA, C_FIXED, CMAX, CMIN, V_TOL
+from .controllers import ALPHA, C_FIXED, CMAX, CMIN, F_MAX, V_TOL
 from .quartercar import BODY_ACC, F_REST, TIRE_LOAD, TRAVEL, V, VS, VU
 from .errors import IsdrefError, NumericalError
 from .road import Road, RoadStream
@@ -115,14 +116,23 @@ def _damping(p, Cm, dr, du, n, x, zr, c_last, law, cp, lagged):
 
     The rest of the strut's force f_rest is affine in the damper force u = c v:
     f_rest = C x + d_r z_r + d_u u; `lagged` evaluates the last term at the last
-    command (S1's algebraic loop, DIGEST section 3). Returns (c, v, acc at u = 0).
+    (or, with the damper's lag, the realized) coefficient `c_last`, the force limited to
+    f_max when the damper has one (S1's algebraic loop, DIGEST section 3). Returns (c, v,
+    acc at u = 0).
     """
     v = _row(Cm, p, V, x, n)
     acc0 = _row(Cm, p, BODY_ACC, x, n) + dr[p, BODY_ACC] * zr
     f0 = _row(Cm, p, F_REST, x, n) + dr[p, F_REST] * zr   # K x + F_T at c = 0 (eq. 12)
-    acc_meas = acc0 + du[p, BODY_ACC] * c_last * v
+    f_max = cp[p, F_MAX]
+    if f_max < np.inf:                                    # the damper's realized force
+        um = min(max(c_last * v, -f_max), f_max)
+        acc_meas = acc0 + du[p, BODY_ACC] * um
+        u_lagged = du[p, F_REST] * um
+    else:                                                 # the ideal damper's arithmetic
+        acc_meas = acc0 + du[p, BODY_ACC] * c_last * v
+        u_lagged = du[p, F_REST] * c_last * v
     if lagged:
-        f0 = f0 + du[p, F_REST] * c_last * v
+        f0 = f0 + u_lagged
         slope = 1.0
     else:
         slope = 1.0 + du[p, F_REST]
@@ -372,7 +382,8 @@ def simulate(structure, param_sets=None, law="pdd", seeds=(0,), duration=100.0, 
     else:
         streams = [RoadStream(road, dt, np.random.default_rng(s)) for s in seeds]
     pattern, v, seed = table(pk, cp, S)
-    run_chunk = kernelgen.kernel(pattern, ctrls[0].index)
+    run_chunk = kernelgen.kernel(pattern, ctrls[0].index, ctrls[0].tau > 0,
+                                 ctrls[0].f_max < math.inf)
     z0 = np.array([st.z for st in streams])
     # at rest on the road's first elevation, springs unstretched (padded states stay at 0)
     X = np.ascontiguousarray((np.repeat(pk.t, S, axis=0) * z0[seed][:, None]).T)
@@ -450,6 +461,9 @@ def check_step(cars, ctrls, dt):
         for c in damper_settings(ctrl):
             label = f"c = {c:g} N s/m" + (f", parameter set {i}" if len(cars) > 1 else "")
             modes.append((label, np.linalg.eigvals(car.dynamics(c)[0])))
+    if ctrls and ctrls[0].tau > 0:            # the damper's lag is a mode of its own
+        modes.append((f"the damper's lag tau = {ctrls[0].tau:g} s",
+                      np.array([-1.0 / ctrls[0].tau])))
     return guards.check_rk4_step(dt, modes)
 
 

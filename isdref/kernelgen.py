@@ -28,7 +28,7 @@ import re
 import sys
 
 from . import _jit
-from .controllers import ALPHA, C_FIXED, CMAX, CMIN, N_SLOTS, V_TOL
+from .controllers import ALPHA, C_FIXED, CMAX, CMIN, F_MAX, N_SLOTS, TAU, V_TOL
 
 _TEMPLATE = '''"""isdref generated kernel (isdref.kernelgen); pattern {key}."""
 import numpy as np
@@ -43,8 +43,11 @@ LAW = {law}                      # a compile-time constant: the other laws' bran
 
 @njit(cache=True, inline="always", fastmath=_FAST)
 def _rhs(p, lagged, hold, c_hold, c_last, zr, {xargs}):
-    """x' = A x + b_r z_r + b_u c v and the law's command; returns (dx..., c, acc, travel,
-    tire). `p` holds the run's values (a tuple: loaded once per run, kept in registers)."""
+    """x' = A x + b_r z_r + b_u u and the law's command c; returns (dx..., c, acc, travel,
+    tire). The damper's force is u = c v, or with its dynamics (controllers module
+    docstring) u = x_c v for the realized coefficient x_c (the last state, x_c' =
+    (c - x_c) / tau) and abs(u) <= f_max. `p` holds the run's values (a tuple: loaded once
+    per run, kept in registers)."""
 {rhs}
 
 
@@ -61,6 +64,7 @@ def run_chunk(v, seed, lagged, per_step, z, dt, k0, warm, X, c_last, acc_prev, r
         p = ({values},)
 {load}
         cl = c_last[r]
+{load_c}
         met = load_metrics(sums, counts, acc_prev, regime, r)
         cmin, cmax = p[{i_cmin}], p[{i_cmax}]
         ctol = 1e-9 * max(cmax, 1.0)                      # as engine.metrics_from_history
@@ -72,7 +76,7 @@ def run_chunk(v, seed, lagged, per_step, z, dt, k0, warm, X, c_last, acc_prev, r
             cl = c
             hold = per_step
             if k >= warm:
-                met = _sample(met, k > warm, dt, acc, trav, tire, c, cmin, cmax, ctol)
+                met = _sample(met, k > warm, dt, acc, trav, tire, {c_real}, cmin, cmax, ctol)
             else:
                 met = met[:8] + (acc, met[9])
             if rec_every > 0 and k % rec_every == 0:
@@ -81,7 +85,7 @@ def run_chunk(v, seed, lagged, per_step, z, dt, k0, warm, X, c_last, acc_prev, r
                     rec[r, 0, i] = acc
                     rec[r, 1, i] = trav
                     rec[r, 2, i] = tire
-                    rec[r, 3, i] = c
+                    rec[r, 3, i] = {c_real}
             h = 0.5 * dt
             c1 = c
             {k2}, cl, _a, _t, _u = _rhs(p, lagged, hold, c1, cl, zm, {x_k1})
@@ -93,19 +97,21 @@ def run_chunk(v, seed, lagged, per_step, z, dt, k0, warm, X, c_last, acc_prev, r
                 fail[r] = k
                 break
 {store}
-        c_last[r] = cl
+        c_last[r] = {c_store}
         store_metrics(met, sums, counts, acc_prev, regime, r)
 '''
 
 
-def _source(key, pattern, law):
-    """The kernel's source for one pattern and law (see :func:`kernel`)."""
+def _source(key, pattern, law, lag=False, limit=False):
+    """The kernel's source for one pattern, law and damper (see :func:`kernel`): with
+    `lag`, the realized coefficient is state x_n; with `limit`, the force saturates."""
     from .engine import _FAST
-    n = pattern["n"]
+    n_strut = pattern["n"]
+    n = n_strut + bool(lag)
     xs = [f"x{i}" for i in range(n)]
     o = pattern["offsets"]
     lines = []
-    for i in range(n):                                       # dx_i = b_r z_r + sum A_ij x_j
+    for i in range(n_strut):                                 # dx_i = b_r z_r + sum A_ij x_j
         terms = [f"v[{o['br'] + pattern['rB'].index(i)}, r] * zr"] if i in pattern["rB"] else []
         terms += [f"v[{o['A'] + k}, r] * x{j}" for k, (ii, j) in enumerate(pattern["A"]) if ii == i]
         lines.append(f"    d{i} = " + (" + ".join(terms) if terms else "0.0"))
@@ -115,6 +121,15 @@ def _source(key, pattern, law):
             terms.append(f"v[{o['dtire']}, r] * zr")
         lines.append(f"    {name} = " + (" + ".join(terms) if terms else "0.0"))
     i_acc = pattern["i_acc"]
+    f_max = f"v[{o['cp'] + F_MAX}, r]"
+    clip = (lambda e: f"min(max({e}, -{f_max}), {f_max})") if limit else (lambda e: e)
+    if lag or limit:          # what the law measures: the realized force of the damper
+        c_was = f"x{n_strut}" if lag else "c_last"
+        lines.append(f"    um = {clip(f'{c_was} * vel')}")
+        u_lagged, acc_meas = f"v[{o['du_rest']}, r] * um", f"acc0 + v[{o['du_acc']}, r] * um"
+    else:                     # the ideal damper: today's arithmetic, bit for bit
+        u_lagged = f"v[{o['du_rest']}, r] * c_last * vel"
+        acc_meas = f"acc0 + v[{o['du_acc']}, r] * c_last * vel"
     lines += [
         f"    acc0 = d{i_acc}",
         "    if hold:",
@@ -122,15 +137,17 @@ def _source(key, pattern, law):
         "    else:",
         f"        f0 = -v[{o['ms']}, r] * acc0                    # K x + F_T at c = 0 (eq. 12)",
         "        if lagged:",
-        f"            f0 = f0 + v[{o['du_rest']}, r] * c_last * vel",
+        f"            f0 = f0 + {u_lagged}",
         "            slope = 1.0",
         "        else:",
         f"            slope = 1.0 + v[{o['du_rest']}, r]",
         "        c = controllers.command(LAW, "
         + ", ".join(f"v[{o['cp'] + slot}, r]" for slot in (CMIN, CMAX, C_FIXED, V_TOL, ALPHA))
-        + f", trav, vel, vs, vu, f0, slope, acc0 + v[{o['du_acc']}, r] * c_last * vel)",
-        "    u = c * vel",
+        + f", trav, vel, vs, vu, f0, slope, {acc_meas})",
+        f"    u = {clip(f'x{n_strut} * vel' if lag else 'c * vel')}",
     ]
+    if lag:
+        lines.append(f"    d{n_strut} = (c - x{n_strut}) / v[{o['cp'] + TAU}, r]   # the damper's lag")
     for i in pattern["rU"]:
         lines.append(f"    d{i} += v[{o['bu'] + pattern['rU'].index(i)}, r] * u")
     lines.append(f"    acc = acc0 + v[{o['du_acc']}, r] * u")
@@ -154,11 +171,14 @@ def _source(key, pattern, law):
     text = _TEMPLATE.format(
         key=key, law=int(law), fast="{" + ", ".join(repr(f) for f in sorted(_FAST)) + "}", values=", ".join(f"v[{k}, r]" for k in range(pattern["rows"])), xargs=xargs,
         rhs="\n".join(lines),
-        load="\n".join(f"        x{i} = X[{i}, r]" for i in range(n)),
-        store="\n".join(f"        X[{i}, r] = x{i}" for i in range(n)),
+        load="\n".join(f"        x{i} = X[{i}, r]" for i in range(n_strut)),
+        store="\n".join(f"        X[{i}, r] = x{i}" for i in range(n_strut)),
+        load_c=f"        x{n_strut} = cl" if lag else "",
+        c_real=f"x{n_strut}" if lag else "c", c_store=f"x{n_strut}" if lag else "cl",
         k1=ks["a"], k2=ks["b"], k3=ks["e"], k4=ks["f"], i_cmin=o["cp"] + CMIN,
         i_cmax=o["cp"] + CMAX,
-        alive=" and ".join(f"abs(x{i}) <= BLOW_UP" for i in range(n)), update=update, **step)
+        alive=" and ".join(f"abs(x{i}) <= BLOW_UP" for i in range(n_strut)), update=update,
+        **step)
     head, rhs_and_rest = text.split("def _rhs(", 1)
     rhs, rest = rhs_and_rest.split("@njit", 1)
     return head + "def _rhs(" + re.sub(r"v\[(\d+), r\]", r"p[\1]", rhs) + "@njit" + rest
@@ -199,17 +219,19 @@ _LOADED = {}
 _MAX_STATE_ARGS = 20     # states passed one by one to _rhs up to this many (6 + n < 30)
 
 
-def kernel(pattern, law):
-    """The compiled ``run_chunk`` for a pattern and a damping law (an index into
-    :data:`isdref.controllers.LAWS`), generated, written and imported once."""
+def kernel(pattern, law, lag=False, limit=False):
+    """The compiled ``run_chunk`` for a pattern, a damping law (an index into
+    :data:`isdref.controllers.LAWS`) and a damper with or without lag and force limit,
+    generated, written and imported once."""
+    lag, limit = bool(lag), bool(limit)
     text = repr(({k: pattern[k] for k in ("A", "rB", "rU", "M", "n", "i_acc")}, int(law),
-                 pattern["n"] > _MAX_STATE_ARGS))
+                 pattern["n"] + lag > _MAX_STATE_ARGS, lag, limit))
     key = hashlib.sha256(text.encode()).hexdigest()[:16]
     if key not in _LOADED:
         folder = _jit.build_dir() / "kernels"
         folder.mkdir(exist_ok=True)
         path = folder / f"k_{key}.py"
-        source = _source(key, pattern, law)
+        source = _source(key, pattern, law, lag, limit)
         if path.is_symlink() or not path.is_file() or path.read_text() != source:
             tmp = path.with_suffix(f".{os.getpid()}.tmp")
             tmp.write_text(source)

@@ -36,6 +36,7 @@ every isdref engine):
 """
 from __future__ import annotations
 
+import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from importlib import resources
@@ -307,7 +308,8 @@ def flywheel_mass(p, n_on_chassis, n_on_wheel):
     return min(FLYWHEEL_MASS, 0.1 * min(hosts))
 
 
-def generate(structure, values=None, r=PINION_RADIUS, dt=TIMESTEP, vehicle=None):
+def generate(structure, values=None, r=PINION_RADIUS, dt=TIMESTEP, vehicle=None, tau=0.0,
+             f_max=math.inf):
     """The MJCF text of a strut on the quarter car.
 
     Parameters
@@ -321,6 +323,11 @@ def generate(structure, values=None, r=PINION_RADIUS, dt=TIMESTEP, vehicle=None)
     dt : float
         RK4 step of the model in s.
     vehicle : str, optional
+    tau : float
+        The controlled damper's lag, s: its actuator filters the command
+        (``dyntype="filter"``, act' = (ctrl - act) / tau; 0: none).
+    f_max : float
+        The controlled damper's force limit, N (``forcerange``; inf: none).
 
     Returns
     -------
@@ -376,9 +383,15 @@ def generate(structure, values=None, r=PINION_RADIUS, dt=TIMESTEP, vehicle=None)
     # force = gain * ctrl + bias = -Kt z_r - Kt (-z_u) = Kt (z_u - z_r); joint force = -that
     ET.SubElement(act, "general", name="tire", joint="zu", gear="-1", gainprm=_fmt(-kt),
                   biastype="affine", biasprm=f"0 {_fmt(-kt)} 0")
-    # force = (0 + 0 * length - velocity) * ctrl = -c * travel'
-    ET.SubElement(act, "general", name="damper", joint="travel", gaintype="affine",
-                  gainprm="0 0 -1", ctrlrange="0 1000000")
+    # force = (0 + 0 * length - velocity) * ctrl = -c * travel' (with a lag: * act, the
+    # filtered command; with a limit: clamped to +-f_max, as the fast engine's damper)
+    damper = dict(name="damper", joint="travel", gaintype="affine", gainprm="0 0 -1",
+                  ctrlrange="0 1000000")
+    if tau > 0:
+        damper.update(dyntype="filter", dynprm=_fmt(tau))
+    if f_max < math.inf:
+        damper.update(forcerange=f"{_fmt(-f_max)} {_fmt(f_max)}")
+    ET.SubElement(act, "general", **damper)
     sens = ET.SubElement(root, "sensor")
     ET.SubElement(sens, "accelerometer", name="body_acc", site="imu")
     ET.SubElement(sens, "jointpos", name="travel", joint="travel")
@@ -442,12 +455,13 @@ def _bodies(root, lay, p, r):
 _REFS = ("name", "joint", "tendon", "actuator", "site", "body", "joint1", "joint2")
 
 
-def generate_batch(structure, value_sets, dt=TIMESTEP, vehicle=None):
+def generate_batch(structure, value_sets, dt=TIMESTEP, vehicle=None, tau=0.0, f_max=math.inf):
     """N independent quarter cars (parameter sets of one strut) in one MJCF model.
 
     Car i is the model :func:`generate` writes for its values, every name suffixed
     ``_i`` (``zu_0``, ``tire_0``, ``body_acc_0`` ...), its wheel placed 1.5 i m along x;
-    there are no contacts and no gravity, so the cars do not interact.
+    there are no contacts and no gravity, so the cars do not interact. `tau` and `f_max`
+    are every controlled damper's lag and force limit (:func:`generate`).
 
     Returns
     -------
@@ -464,7 +478,8 @@ def generate_batch(structure, value_sets, dt=TIMESTEP, vehicle=None):
     key = ET.SubElement(root.find("keyframe"), "key", name="passive")
     ctrl = []
     for i, lay in enumerate(lays):
-        car = ET.fromstring(generate(lay.car.layout, lay.car.params, dt=dt).split("-->", 1)[1])
+        car = ET.fromstring(generate(lay.car.layout, lay.car.params, dt=dt, tau=tau,
+                                     f_max=f_max).split("-->", 1)[1])
         for el in car.iter():
             for attr in _REFS:
                 if attr in el.attrib and not (el.tag == "geom" and attr == "name"

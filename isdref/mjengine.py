@@ -60,9 +60,9 @@ _no_log_file()
 
 
 # userdata slots (int64) of the native callback: sizes, then the arrays' addresses
-(_U_CARS, _U_CTX, _U_NZ, _U_NREC, _U_NJ, _U_NQ, _U_NV, _U_NU, _U_P_CTX, _U_P_Z,
- _U_P_REC) = range(11)
-N_USERDATA = 11
+(_U_CARS, _U_CTX, _U_NZ, _U_NREC, _U_NJ, _U_NQ, _U_NV, _U_NU, _U_NA, _U_NA1, _U_P_CTX,
+ _U_P_Z, _U_P_REC) = range(13)
+N_USERDATA = 13
 
 
 def compile_model(text):
@@ -74,8 +74,10 @@ def compile_model(text):
         return spec.compile()
 
 
-def load(structure, values=None, dt=mjcf.TIMESTEP, vehicle=None):
-    """Compile the MJCF of a strut (generated for `values` and step `dt`) into an MjModel.
+def load(structure, values=None, dt=mjcf.TIMESTEP, vehicle=None, damper=None):
+    """Compile the MJCF of a strut (generated for `values` and step `dt`) into an MjModel;
+    `damper`, a :class:`~isdref.controllers.Controller`, gives the controlled damper's lag
+    and force limit (default: the ideal damper).
 
     Returns
     -------
@@ -83,15 +85,17 @@ def load(structure, values=None, dt=mjcf.TIMESTEP, vehicle=None):
     layout : mjcf.Layout
     """
     lay = mjcf.layout(structure, values, dt=dt, vehicle=vehicle)
-    return compile_model(mjcf.generate(lay.car.layout, lay.car.params, dt=dt)), lay
+    damper = damper or controllers.Controller()
+    return compile_model(mjcf.generate(lay.car.layout, lay.car.params, dt=dt, tau=damper.tau,
+                                       f_max=damper.f_max)), lay
 
 
 # the control context: one float64 array (so the compiled callback takes few arguments), a
 # header of named slots, then named blocks, each starting where its header slot says
 # (the last block, X, is the callback's scratch space for the state: no allocation per call)
-(_N, _NJ, _LAW, _LAGGED, _PER_STEP, _DT, _C_LAST, _STAGE, _C1, _STEP, _O_CP, _O_CM, _O_DR,
- _O_DU, _O_S, _O_X, _O_END) = range(17)
-_HEADER = 17
+(_N, _NJ, _LAW, _LAGGED, _PER_STEP, _DT, _C_LAST, _STAGE, _C1, _STEP, _LAG, _O_CP, _O_CM,
+ _O_DR, _O_DU, _O_S, _O_X, _O_END) = range(18)
+_HEADER = 18
 
 
 def _context(lay, ctrl, dt):
@@ -100,8 +104,8 @@ def _context(lay, ctrl, dt):
     head = np.zeros(_HEADER)
     head[_N], head[_NJ], head[_LAW] = n, nj2 // 2, ctrl.index
     head[_LAGGED], head[_PER_STEP] = ctrl.s1_loop == "lagged", ctrl.update == "step"
-    head[_DT] = dt
-    head[_C_LAST] = head[_C1] = ctrl.c_fixed if ctrl.law == "passive" else ctrl.cmin
+    head[_DT], head[_LAG] = dt, ctrl.tau > 0
+    head[_C_LAST] = head[_C1] = initial_coefficient(ctrl)
     blocks = [ctrl.as_array(), pk.Cm, pk.dr, pk.du, lay.to_state, np.zeros(n)]
     start = _HEADER
     for slot, block in zip((_O_CP, _O_CM, _O_DR, _O_DU, _O_S, _O_X), blocks):
@@ -126,13 +130,20 @@ def _view(ctx, slot, shape):
     return carray(_pointer(ctx.ctypes.data + 8 * int(ctx[slot])), shape, np.float64)
 
 
+def initial_coefficient(ctrl):
+    """The damper's coefficient at rest, N s/m: the passive law's, else cmin (as the fast
+    engine's runs start)."""
+    return ctrl.c_fixed if ctrl.law == "passive" else ctrl.cmin
+
+
 @njit(cache=True, inline="always")
-def _control(ctx, z, c_rec, qpos, qvel, t, ctrl, q0, u0):
+def _control(ctx, z, c_rec, qpos, qvel, t, ctrl, act, q0, u0, a0):
     """One control-callback call for one car: road at time t, then the shared damping
-    law. The car's joints start at qpos[q0] (and qvel[q0]), its actuators at ctrl[u0].
+    law. The car's joints start at qpos[q0] (and qvel[q0]), its actuators at ctrl[u0],
+    its damper's activation (with a lag: the realized coefficient) at act[a0].
 
     Writes ctrl[u0] = z_r(t) (linear between samples) and ctrl[u0 + 1] = c; records the
-    first-stage command of each step in c_rec.
+    first-stage coefficient of each step in c_rec (the realized one with a lag).
     """
     n, nj = int(ctx[_N]), int(ctx[_NJ])
     cp = _view(ctx, _O_CP, (1, N_SLOTS))
@@ -145,6 +156,8 @@ def _control(ctx, z, c_rec, qpos, qvel, t, ctrl, q0, u0):
     k = min(max(int(math.floor(u + 1e-9)), 0), z.shape[0] - 2)
     zr = z[k] + (u - k) * (z[k + 1] - z[k])
     stage = int(ctx[_STAGE])
+    lag = ctx[_LAG] != 0.0
+    c_was = act[a0] if lag else ctx[_C_LAST]          # what the damper does now
     if ctx[_PER_STEP] != 0.0 and stage != 0:
         c = ctx[_C1]
     else:
@@ -153,13 +166,13 @@ def _control(ctx, z, c_rec, qpos, qvel, t, ctrl, q0, u0):
             x[i] = 0.0
             for j in range(nj):
                 x[i] += S[i, j] * qpos[q0 + j] + S[i, nj + j] * qvel[q0 + j]
-        c = engine.damping_command(Cm, dr, du, x, zr, ctx[_C_LAST], int(ctx[_LAW]), cp,
+        c = engine.damping_command(Cm, dr, du, x, zr, c_was, int(ctx[_LAW]), cp,
                                    ctx[_LAGGED] != 0.0)
     if stage == 0:
         ctx[_C1] = c
         step = int(ctx[_STEP])
         if step < c_rec.shape[0]:
-            c_rec[step] = c
+            c_rec[step] = c_was if lag else c
         ctx[_STEP] = step + 1
     ctx[_STAGE] = (stage + 1) % 4
     ctx[_C_LAST] = c
@@ -168,10 +181,11 @@ def _control(ctx, z, c_rec, qpos, qvel, t, ctrl, q0, u0):
 
 
 @njit(cache=True)
-def _control_batch(ctxs, z, c_rec, qpos, qvel, t, ctrl, nj):
-    """The control callback of N cars in one model: the same per-car code, looped."""
+def _control_batch(ctxs, z, c_rec, qpos, qvel, t, ctrl, act, nj, na):
+    """The control callback of N cars in one model: the same per-car code, looped (car i's
+    activations, `na` of them, start at act[i na])."""
     for i in range(ctxs.shape[0]):
-        _control(ctxs[i], z[i], c_rec[i], qpos, qvel, t, ctrl, i * nj, 2 * i)
+        _control(ctxs[i], z[i], c_rec[i], qpos, qvel, t, ctrl, act, i * nj, 2 * i, i * na)
 
 
 class _Controls:
@@ -184,13 +198,15 @@ class _Controls:
         self.z = np.ascontiguousarray(np.atleast_2d(z), dtype=float)
         self.c_rec = np.zeros((len(lays), self.z.shape[1] - 1))
         self.nj = len(lays[0].joints)
+        self.na = int(ctrls[0].tau > 0)         # the lagged damper's activation, per car
         self._data = self._views = None
 
     def __call__(self, m, d):
         if d is not self._data:                 # views into d's buffers stay valid
-            self._data, self._views = d, (d.qpos, d.qvel, d.ctrl)
-        qpos, qvel, ctrl = self._views
-        _control_batch(self.ctxs, self.z, self.c_rec, qpos, qvel, d.time, ctrl, self.nj)
+            self._data, self._views = d, (d.qpos, d.qvel, d.ctrl, d.act)
+        qpos, qvel, ctrl, act = self._views
+        _control_batch(self.ctxs, self.z, self.c_rec, qpos, qvel, d.time, ctrl, act, self.nj,
+                       self.na)
 
     def userdata(self, model):
         """The :data:`N_USERDATA` slots (int64 bits in float64) that point the native
@@ -199,20 +215,23 @@ class _Controls:
         slots[_U_CARS], slots[_U_CTX] = self.ctxs.shape
         slots[_U_NZ], slots[_U_NREC], slots[_U_NJ] = self.z.shape[1], self.c_rec.shape[1], self.nj
         slots[_U_NQ], slots[_U_NV], slots[_U_NU] = model.nq, model.nv, model.nu
+        slots[_U_NA], slots[_U_NA1] = model.na, self.na
         slots[_U_P_CTX], slots[_U_P_Z] = self.ctxs.ctypes.data, self.z.ctypes.data
         slots[_U_P_REC] = self.c_rec.ctypes.data
         return slots.view(np.float64)
 
 
 _PROBE = ('<mujoco><worldbody><body><joint name="j" type="slide"/><geom size="0.1"/></body>'
-          '</worldbody><actuator><motor joint="j"/></actuator></mujoco>')
-_FIELDS = ("time", "qpos", "qvel", "ctrl", "userdata")
+          '</worldbody><actuator><general joint="j" dyntype="filter" dynprm="1"/></actuator>'
+          '</mujoco>')                          # one activation: act has an address of its own
+_FIELDS = ("time", "qpos", "qvel", "ctrl", "act", "userdata")
 
 
 def _addresses(d):
     """What each field of mjData `d` holds: time, and the addresses of its arrays."""
     return {"time": d.time, "qpos": d.qpos.ctypes.data, "qvel": d.qvel.ctypes.data,
-            "ctrl": d.ctrl.ctypes.data, "userdata": d.userdata.ctypes.data}
+            "ctrl": d.ctrl.ctypes.data, "act": d.act.ctypes.data,
+            "userdata": d.userdata.ctypes.data}
 
 
 def _field_offsets():
@@ -245,7 +264,7 @@ def _field_offsets():
 
 
 _OFFSETS = _field_offsets() or (0,) * len(_FIELDS)         # none found: native unavailable
-_W_TIME, _W_QPOS, _W_QVEL, _W_CTRL, _W_USER = _OFFSETS
+_W_TIME, _W_QPOS, _W_QVEL, _W_CTRL, _W_ACT, _W_USER = _OFFSETS
 _WORDS = max(_OFFSETS) + 1
 
 
@@ -255,7 +274,7 @@ def _read_fields(d):
     build was compiled with (the check before first native use)."""
     words = carray(_pointer(d), (_WORDS,), np.int64)
     return (carray(_pointer(d), (_WORDS,), np.float64)[_W_TIME], words[_W_QPOS],
-            words[_W_QVEL], words[_W_CTRL], words[_W_USER])
+            words[_W_QVEL], words[_W_CTRL], words[_W_ACT], words[_W_USER])
 
 
 def _native_control(m, d):
@@ -271,7 +290,8 @@ def _native_control(m, d):
     qpos = carray(_pointer(words[_W_QPOS]), (u[_U_NQ],), np.float64)
     qvel = carray(_pointer(words[_W_QVEL]), (u[_U_NV],), np.float64)
     ctrl = carray(_pointer(words[_W_CTRL]), (u[_U_NU],), np.float64)
-    _control_batch(ctxs, z, c_rec, qpos, qvel, t, ctrl, u[_U_NJ])
+    act = carray(_pointer(words[_W_ACT]), (u[_U_NA],), np.float64)
+    _control_batch(ctxs, z, c_rec, qpos, qvel, t, ctrl, act, u[_U_NJ], u[_U_NA1])
 
 
 @functools.cache
@@ -365,8 +385,9 @@ def simulate_path(structure, z, dt, law="passive", values=None, vehicle=None, na
         Sensors body_acc (z component), travel, tire_load and the damper command
         at t_0 .. t_{N-1} (values at the start of each step, as the fast engine).
     """
-    model, lay = load(structure, values, dt, vehicle)
-    ctrl = controllers.for_car(law, lay.car, **options)
+    ctrl = controllers.for_car(law, mjcf.layout(structure, values, dt=dt, vehicle=vehicle).car,
+                               **options)
+    model, lay = load(structure, values, dt, vehicle, ctrl)
     return _run(model, [lay], [ctrl], np.asarray(z, dtype=float)[None, None], dt, native)[0, 0]
 
 
@@ -385,6 +406,7 @@ def _run(model, lays, ctrls, z, dt, native, threads=1, sensors=(SENSORS,)):
         data.qpos[:] = 0.0
         data.qpos[np.arange(N) * nj] = z[r, :, 0]           # zu = z_r(0); travel = 0
         data.ctrl[2 * np.arange(N)] = z[r, :, 0]
+        data.act[:] = [initial_coefficient(c) for c in ctrls][:model.na]  # a lagged damper
         mujoco.mj_getState(model, data, states[r], spec)
     sensordata = _rollout(model, datas, controls, states, n, native)
     out = np.empty((R, N, 4, n))
@@ -412,12 +434,16 @@ class BatchModel:
         One parameter set per car (their networks must have the same joints).
     dt : float
     vehicle : str, optional
+    tau, f_max : float
+        Every controlled damper's lag (s) and force limit (N); default: the ideal damper.
     """
 
-    def __init__(self, structure, value_sets, dt=1e-3, vehicle=None):
-        text, self.layouts = mjcf.generate_batch(structure, value_sets, dt=dt, vehicle=vehicle)
+    def __init__(self, structure, value_sets, dt=1e-3, vehicle=None, tau=0.0, f_max=math.inf):
+        damper = controllers.Controller(tau=tau, f_max=f_max)          # checks both
+        text, self.layouts = mjcf.generate_batch(structure, value_sets, dt=dt, vehicle=vehicle,
+                                                 tau=damper.tau, f_max=damper.f_max)
         self.model = compile_model(text)
-        self.dt = dt
+        self.dt, self.tau, self.f_max = dt, damper.tau, damper.f_max
 
     def run(self, z, law="passive", native=None, threads=1, **options):
         """Simulate every car on its road.
@@ -445,6 +471,11 @@ class BatchModel:
                               f"(R, {N}, n + 1) with n >= 1, got shape {z.shape}")
         if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
             raise IsdrefError(f"threads must be a positive integer, got {threads!r}")
+        for name in ("tau", "f_max"):
+            if name in options and options[name] != getattr(self, name):
+                raise IsdrefError(f"{name} is a property of the model: build the BatchModel "
+                                  f"with {name}={options[name]!r}")
+        options = {**options, "tau": self.tau, "f_max": self.f_max}
         ctrls = [controllers.for_car(law, lay.car, **options) for lay in self.layouts]
         sensors = [[f"{s}_{i}" for s in SENSORS] for i in range(len(self.layouts))]
         out = _run(self.model, self.layouts, ctrls, z if z.ndim == 3 else z[None], self.dt,

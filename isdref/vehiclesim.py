@@ -110,6 +110,9 @@ def setup(model, law="passive", speed=20.0, dt=1e-3, **options):
         vals = c.values
         ctrls.append(controllers.Controller(law, vals.get("cmin", 0.0), vals.get("cmax", 0.0),
                                             vals[name] if name else 0.0, **options))
+    if not ctrls[0].ideal:
+        raise IsdrefError("a damper lag or force limit is modelled on the quarter car only "
+                          "(isdref simulate); the vehicles' corners have ideal dampers")
     check_step(model, ctrls, dt)
     tau, pre = delay_samples(v, speed, dt)
     Cm, Dm = model.corner_rows()

@@ -111,7 +111,9 @@ def test_simulate_defaults_and_human_output():
     out = run("simulate", "S1", "--controller", "sh-add", "--duration", "5", "--seed", "3",
               "--s1-loop", "lagged", "--update", "step", "--json")
     res = json.loads(out.stdout)
-    assert res["seeds"] == [3] and res["options"] == {"s1_loop": "lagged", "update": "step"}
+    assert res["seeds"] == [3] and res["options"] == {"s1_loop": "lagged", "update": "step", "tau": 0.0,
+                                                    "f_max": None,
+                                                    "f_max_reason": "non-finite value (+inf)"}
 
 
 @pytest.mark.parametrize("args, message", [

@@ -107,13 +107,15 @@ def test_bad_controller_messages(kwargs, message):
 def test_controller_accepts_the_boundaries():
     # every coefficient may be 0 and the range may be a single value
     zero = K.Controller("pdd", cmin=0, cmax=0, c_fixed=0, v_tol=0, alpha=0)
-    assert zero.as_array().tolist() == [0.0, 0.0, 0.0, 0.0, 0.0]
+    assert zero.as_array().tolist() == [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, math.inf]
     assert K.Controller("skyhook", cmin=3.0, cmax=3.0).cmax == 3.0
 
 
 def test_controller_arrays_and_index():
-    ctrl = K.Controller("sh-add", cmin=1.0, cmax=2.0, c_fixed=3.0, v_tol=4.0, alpha=5.0)
-    assert ctrl.as_array().tolist() == [1.0, 2.0, 3.0, 4.0, 5.0]
+    ctrl = K.Controller("sh-add", cmin=1.0, cmax=2.0, c_fixed=3.0, v_tol=4.0, alpha=5.0,
+                        tau=6.0, f_max=7.0)
+    assert ctrl.as_array().tolist() == [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]
+    assert K.Controller().ideal and not ctrl.ideal
     assert [K.Controller(law).index for law in K.LAWS] == list(range(6))
     assert (K.PASSIVE, K.PDD, K.SH_ADD) == (0, 1, 5)
 

@@ -4,7 +4,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from isdref import mjengine
+from isdref import controllers, mjengine
 from isdref.errors import IsdrefError
 from isdref.road import Road
 
@@ -18,11 +18,12 @@ def _road(n, seed):
 def test_this_mujoco_build_runs_the_native_callback():
     assert mjengine.native_available()
     # the offsets read a live mjData of another model too
-    model = mjengine.load("S4")[0]
+    model = mjengine.load("S4", damper=controllers.Controller(tau=0.01))[0]   # act: na = 1
     d = mujoco.MjData(model)
     d.time = 3.25
     assert mjengine._read_fields(d._address) == (3.25, d.qpos.ctypes.data, d.qvel.ctypes.data,
-                                                 d.ctrl.ctypes.data, d.userdata.ctypes.data)
+                                                 d.ctrl.ctypes.data, d.act.ctypes.data,
+                                                 d.userdata.ctypes.data)
 
 
 def test_offsets_that_do_not_match_the_compiled_ones_fall_back(monkeypatch):

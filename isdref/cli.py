@@ -249,16 +249,19 @@ def _cmd_simulate(args):
                "f_max": math.inf if args.force_limit is None else args.force_limit}
     if args.engine == "mujoco":
         res = mjengine.simulate(layout, values, law, seeds, args.duration, args.dt, road,
-                                warmup=args.warmup, vehicle=vehicle, **options)
+                                warmup=args.warmup, vehicle=vehicle,
+                                tire_liftoff=args.tire_liftoff, **options)
     else:
         res = engine.simulate(layout, values, law, seeds, args.duration, args.dt, road,
-                              warmup=args.warmup, progress=True, vehicle=vehicle, **options)
+                              warmup=args.warmup, progress=True, vehicle=vehicle,
+                              tire_liftoff=args.tire_liftoff, **options)
     car = quartercar.build(layout, values, vehicle)
     out = {"structure": car.name, "expression": layout.expression, "vehicle": car.vehicle,
            "controller": law,
            "engine": args.engine, **engine.summarize(res),
            "weak_mode": _weak_mode(car, law), "seeds": seeds, "duration": args.duration,
            "dt": args.dt, "warmup": args.warmup, "options": options,
+           "tire": {"liftoff": args.tire_liftoff, "static_load": car.static_tire_load},
            "parameters": car.params, "road": road.to_dict()}
     _warn(out["warnings"])
     if args.json:
@@ -298,6 +301,9 @@ def _print_simulate(out):
     print(f"  damper: {100 * st['frac_at_cmin']:.1f} % at cmin, {100 * st['frac_between']:.1f} % "
           f"between, {100 * st['frac_at_cmax']:.1f} % at cmax; {st['switches_per_s']:.3g} "
           f"switches/s; RMS jerk {st['jerk_rms']:.4g} m/s^3")
+    if out["tire"]["liftoff"]:
+        print(f"  tyre: off the road {100 * out['frac_liftoff']:.2f} % of the time (it lifts "
+              f"off at a dynamic load of {out['tire']['static_load']:.5g} N, its static load)")
     print(f"  growth (RMS body acc., 2nd half / 1st half): {out['growth']:.3f}")
     if out["weak_mode"]:
         w = out["weak_mode"]
@@ -697,6 +703,9 @@ def make_parser():
                         "TAU s (0: at once)")
     p.add_argument("--force-limit", type=_positive, metavar="F",
                    help="the controlled damper's force saturates at F N (default: no limit)")
+    p.add_argument("--tire-liftoff", action="store_true",
+                   help="the tyre can leave the road: it never pulls, so its dynamic load "
+                        "stops at the static load (ms + mu) g (default: the linear tyre)")
     p.add_argument("--road-file", metavar="CSV",
                    help="drive a measured profile (distance_m, then one or two tracks' "
                         "elevations; see 'isdref road classify') at --speed instead of a "

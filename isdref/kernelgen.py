@@ -66,7 +66,7 @@ def run_chunk(v, seed, lagged, per_step, z, dt, k0, warm, X, c_last, acc_prev, r
         cl = c_last[r]
 {load_c}
         met = load_metrics(sums, counts, acc_prev, regime, r)
-        cmin, cmax = p[{i_cmin}], p[{i_cmax}]
+        cmin, cmax, w_lift = p[{i_cmin}], p[{i_cmax}], p[{i_wlift}]
         ctol = 1e-9 * max(cmax, 1.0)                      # as engine.metrics_from_history
         for j in range(m):
             k = k0 + j
@@ -76,9 +76,10 @@ def run_chunk(v, seed, lagged, per_step, z, dt, k0, warm, X, c_last, acc_prev, r
             cl = c
             hold = per_step
             if k >= warm:
-                met = _sample(met, k > warm, dt, acc, trav, tire, {c_real}, cmin, cmax, ctol)
+                met = _sample(met, k > warm, dt, acc, trav, tire, {c_real}, cmin, cmax, ctol,
+                              w_lift)
             else:
-                met = met[:8] + (acc, met[9])
+                met = met[:9] + (acc, met[10])
             if rec_every > 0 and k % rec_every == 0:
                 i = k // rec_every
                 if i < rec.shape[2]:
@@ -102,9 +103,10 @@ def run_chunk(v, seed, lagged, per_step, z, dt, k0, warm, X, c_last, acc_prev, r
 '''
 
 
-def _source(key, pattern, law, lag=False, limit=False):
+def _source(key, pattern, law, lag=False, limit=False, liftoff=False):
     """The kernel's source for one pattern, law and damper (see :func:`kernel`): with
-    `lag`, the realized coefficient is state x_n; with `limit`, the force saturates."""
+    `lag`, the realized coefficient is state x_n; with `limit`, the force saturates; with
+    `liftoff`, the tyre's dynamic load stops at its static load (it never pulls)."""
     from .engine import _FAST
     n_strut = pattern["n"]
     n = n_strut + bool(lag)
@@ -120,6 +122,10 @@ def _source(key, pattern, law, lag=False, limit=False):
         if name == "tire":
             terms.append(f"v[{o['dtire']}, r] * zr")
         lines.append(f"    {name} = " + (" + ".join(terms) if terms else "0.0"))
+    if liftoff:    # the tyre's excess pull (tire - W) / kt, taken out along b_r = M^-1 e_u kt
+        lines.append(f"    ex = min(v[{o['w_lift']}, r] - tire, 0.0) / v[{o['dtire']}, r]")
+        lines += [f"    d{i} += v[{o['br'] + pattern['rB'].index(i)}, r] * ex" for i in pattern["rB"]]
+        lines.append(f"    tire = min(tire, v[{o['w_lift']}, r])")
     i_acc = pattern["i_acc"]
     f_max = f"v[{o['cp'] + F_MAX}, r]"
     clip = (lambda e: f"min(max({e}, -{f_max}), {f_max})") if limit else (lambda e: e)
@@ -176,7 +182,7 @@ def _source(key, pattern, law, lag=False, limit=False):
         load_c=f"        x{n_strut} = cl" if lag else "",
         c_real=f"x{n_strut}" if lag else "c", c_store=f"x{n_strut}" if lag else "cl",
         k1=ks["a"], k2=ks["b"], k3=ks["e"], k4=ks["f"], i_cmin=o["cp"] + CMIN,
-        i_cmax=o["cp"] + CMAX,
+        i_cmax=o["cp"] + CMAX, i_wlift=o["w_lift"],
         alive=" and ".join(f"abs(x{i}) <= BLOW_UP" for i in range(n_strut)), update=update,
         **step)
     head, rhs_and_rest = text.split("def _rhs(", 1)
@@ -203,11 +209,13 @@ def layout(A_nz, rB, rU, M_nz, n, i_acc):
     -------
     dict
         ``A``, ``rB``, ``rU``, ``M``, ``n``, ``i_acc`` and ``offsets`` (first row in the
-        value table of each block: A, br, bu, M, dtire, ms, du_acc, du_rest, cp), ``rows``.
+        value table of each block: A, br, bu, M, dtire, ms, du_acc, du_rest, cp, w_lift),
+        ``rows``.
     """
     offsets, k = {}, 0
     for name, size in (("A", len(A_nz)), ("br", len(rB)), ("bu", len(rU)), ("M", len(M_nz)),
-                       ("dtire", 1), ("ms", 1), ("du_acc", 1), ("du_rest", 1), ("cp", N_SLOTS)):
+                       ("dtire", 1), ("ms", 1), ("du_acc", 1), ("du_rest", 1), ("cp", N_SLOTS),
+                       ("w_lift", 1)):
         offsets[name] = k
         k += size
     return {"A": [tuple(map(int, a)) for a in A_nz], "rB": [int(i) for i in rB],
@@ -219,19 +227,19 @@ _LOADED = {}
 _MAX_STATE_ARGS = 20     # states passed one by one to _rhs up to this many (6 + n < 30)
 
 
-def kernel(pattern, law, lag=False, limit=False):
+def kernel(pattern, law, lag=False, limit=False, liftoff=False):
     """The compiled ``run_chunk`` for a pattern, a damping law (an index into
-    :data:`isdref.controllers.LAWS`) and a damper with or without lag and force limit,
-    generated, written and imported once."""
-    lag, limit = bool(lag), bool(limit)
+    :data:`isdref.controllers.LAWS`), a damper with or without lag and force limit and a
+    tyre that can or cannot leave the road, generated, written and imported once."""
+    lag, limit, liftoff = bool(lag), bool(limit), bool(liftoff)
     text = repr(({k: pattern[k] for k in ("A", "rB", "rU", "M", "n", "i_acc")}, int(law),
-                 pattern["n"] + lag > _MAX_STATE_ARGS, lag, limit))
+                 pattern["n"] + lag > _MAX_STATE_ARGS, lag, limit, liftoff))
     key = hashlib.sha256(text.encode()).hexdigest()[:16]
     if key not in _LOADED:
         folder = _jit.build_dir() / "kernels"
         folder.mkdir(exist_ok=True)
         path = folder / f"k_{key}.py"
-        source = _source(key, pattern, law, lag, limit)
+        source = _source(key, pattern, law, lag, limit, liftoff)
         if path.is_symlink() or not path.is_file() or path.read_text() != source:
             tmp = path.with_suffix(f".{os.getpid()}.tmp")
             tmp.write_text(source)

@@ -52,6 +52,7 @@ PINION_RADIUS = 0.02         # m, radius r of every pinion
 FLYWHEEL_MASS = 0.5          # kg, taken from the housing body so the total mass is exact
                              # (at most a tenth of the host's mass: see flywheel_mass)
 TIMESTEP = 1e-3              # s, RK4
+TIRE_PUSH_MAX = 1e12         # N, the lift-off tyre's forcerange floor: a push never reached
 PARASITIC_STEPS = 2.0        # parasitic time constant of a first-order junction, in steps
 
 
@@ -309,7 +310,7 @@ def flywheel_mass(p, n_on_chassis, n_on_wheel):
 
 
 def generate(structure, values=None, r=PINION_RADIUS, dt=TIMESTEP, vehicle=None, tau=0.0,
-             f_max=math.inf):
+             f_max=math.inf, tire_max=math.inf):
     """The MJCF text of a strut on the quarter car.
 
     Parameters
@@ -328,6 +329,9 @@ def generate(structure, values=None, r=PINION_RADIUS, dt=TIMESTEP, vehicle=None,
         (``dyntype="filter"``, act' = (ctrl - act) / tau; 0: none).
     f_max : float
         The controlled damper's force limit, N (``forcerange``; inf: none).
+    tire_max : float
+        The largest dynamic tyre load, N: the static load of a tyre that can leave the
+        road (``forcerange`` of the tyre; inf: the linear tyre).
 
     Returns
     -------
@@ -381,8 +385,11 @@ def generate(structure, values=None, r=PINION_RADIUS, dt=TIMESTEP, vehicle=None,
     act = ET.SubElement(root, "actuator")
     kt = p["kt"]
     # force = gain * ctrl + bias = -Kt z_r - Kt (-z_u) = Kt (z_u - z_r); joint force = -that
-    ET.SubElement(act, "general", name="tire", joint="zu", gear="-1", gainprm=_fmt(-kt),
-                  biastype="affine", biasprm=f"0 {_fmt(-kt)} 0")
+    tire = dict(name="tire", joint="zu", gear="-1", gainprm=_fmt(-kt), biastype="affine",
+                biasprm=f"0 {_fmt(-kt)} 0")
+    if tire_max < math.inf:          # lift-off: no pull beyond the static load
+        tire.update(forcerange=f"{_fmt(-TIRE_PUSH_MAX)} {_fmt(tire_max)}")
+    ET.SubElement(act, "general", **tire)
     # force = (0 + 0 * length - velocity) * ctrl = -c * travel' (with a lag: * act, the
     # filtered command; with a limit: clamped to +-f_max, as the fast engine's damper)
     damper = dict(name="damper", joint="travel", gaintype="affine", gainprm="0 0 -1",
@@ -455,13 +462,15 @@ def _bodies(root, lay, p, r):
 _REFS = ("name", "joint", "tendon", "actuator", "site", "body", "joint1", "joint2")
 
 
-def generate_batch(structure, value_sets, dt=TIMESTEP, vehicle=None, tau=0.0, f_max=math.inf):
+def generate_batch(structure, value_sets, dt=TIMESTEP, vehicle=None, tau=0.0, f_max=math.inf,
+                   tire_liftoff=False):
     """N independent quarter cars (parameter sets of one strut) in one MJCF model.
 
     Car i is the model :func:`generate` writes for its values, every name suffixed
     ``_i`` (``zu_0``, ``tire_0``, ``body_acc_0`` ...), its wheel placed 1.5 i m along x;
     there are no contacts and no gravity, so the cars do not interact. `tau` and `f_max`
-    are every controlled damper's lag and force limit (:func:`generate`).
+    are every controlled damper's lag and force limit, `tire_liftoff` lets every tyre leave
+    the road at its static load (:func:`generate`).
 
     Returns
     -------
@@ -478,8 +487,9 @@ def generate_batch(structure, value_sets, dt=TIMESTEP, vehicle=None, tau=0.0, f_
     key = ET.SubElement(root.find("keyframe"), "key", name="passive")
     ctrl = []
     for i, lay in enumerate(lays):
+        w = lay.car.static_tire_load if tire_liftoff else math.inf
         car = ET.fromstring(generate(lay.car.layout, lay.car.params, dt=dt, tau=tau,
-                                     f_max=f_max).split("-->", 1)[1])
+                                     f_max=f_max, tire_max=w).split("-->", 1)[1])
         for el in car.iter():
             for attr in _REFS:
                 if attr in el.attrib and not (el.tag == "geom" and attr == "name"

@@ -27,6 +27,7 @@ from . import networks, realize, registry
 from .errors import IsdrefError
 
 VEHICLE_PARAMS = registry.VEHICLE_PARAMS
+G = 9.80665                  # m/s^2, standard gravity (the static tyre load of lift-off)
 OUTPUTS = ("body_acc", "travel", "tire_load")
 OUTPUT_UNITS = {"body_acc": "m/s^2", "travel": "m", "tire_load": "N"}
 
@@ -122,6 +123,12 @@ class QuarterCar:
     mech: realize.Mechanism = field(repr=False)
     real: realize.Realization = field(repr=False)
     vehicle: str = registry.DEFAULT_VEHICLE
+
+    @property
+    def static_tire_load(self):
+        """The tyre's static load (ms + mu) g, N: the dynamic load at which a tyre that
+        can leave the road loses contact (tire_load = kt (z_u - z_r) >= it)."""
+        return (self.params["ms"] + self.params["mu"]) * G
 
     @property
     def name(self):

@@ -213,7 +213,8 @@ def _hand_result(J, growth, warnings=()):
     ramp = np.arange(1.0, S + 1)[None]                   # 1, 2, ..., S: mean (S + 1) / 2
     return engine.Result(np.asarray(J, dtype=float)[None], 0.1 * ramp, 0.2 * ramp,
                          0.3 * ramp, 4.0 * ramp, 5.0 * ramp, np.asarray(growth)[None],
-                         [], list(range(S)), warnings=list(warnings))
+                         [], list(range(S)), warnings=list(warnings),
+                         frac_liftoff=0.6 * ramp)
 
 
 def test_summarize_two_runs_by_hand():
@@ -223,7 +224,8 @@ def test_summarize_two_runs_by_hand():
     res = _hand_result([[1.0, 0.01, 100.0], [3.0, 0.03, 300.0]], [1.5, 1.5], ["step note"])
     out = engine.summarize(res)
     assert set(out) == {"J1", "J2", "J3", "band", "std", "controller_stats", "growth",
-                        "warnings"}
+                        "warnings", "frac_liftoff"}
+    assert out["frac_liftoff"] == pytest.approx(0.9, rel=1e-12)
     # means, percentiles and std of two values: exact but for rounding, 1e-12 relative
     for key, (a, b) in {"J1": (1.0, 3.0), "J2": (0.01, 0.03), "J3": (100.0, 300.0)}.items():
         assert out[key] == pytest.approx((a + b) / 2, rel=1e-12)

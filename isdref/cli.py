@@ -1,5 +1,5 @@
 """Command line: ``isdref linear | simulate | vehicle | crosscheck | mjcf | table2 |
-optimize | inspect | report``.
+optimize | topology | nonlinear | road | inspect | report``.
 
 No input shows a traceback: bad input prints one line ``isdref: error: ...`` on
 stderr and exits with code 2; a computation that would give a meaningless number
@@ -313,6 +313,21 @@ def _print_simulate(out):
               f"{w['damping_ratio']:.2g} at every damper setting {w['settings']} ({settle}): "
               "where it is excited, the RMS grows with duration instead of settling; see the "
               "growth ratio above")
+
+
+def _cmd_nonlinear(args):
+    from . import nonlinear
+    if args.study == "lag":
+        res = nonlinear.lag_study(seeds=args.seeds, duration=args.duration, dt=args.dt,
+                                  road=_road(args), warmup=args.warmup)
+    else:
+        given = [f"--{n}" for n in ("road", "grade", "gq") if getattr(args, n) is not None]
+        if given:
+            raise IsdrefError(f"the liftoff study runs grades A-H of eq. 14's road; "
+                              f"{', '.join(given)}: for the lag study only")
+        res = nonlinear.liftoff_study(seeds=args.seeds, duration=args.duration, dt=args.dt,
+                                      speed=args.speed, warmup=args.warmup)
+    print(strictjson.dumps(res.to_dict()) if args.json else res.to_text())
 
 
 def _cmd_road_classify(args):
@@ -715,6 +730,19 @@ def make_parser():
     p.add_argument("--road-start", type=_finite_nonneg, default=0.0, metavar="M",
                    help="--road-file: distance into the profile where the run starts, m (0)")
     p.set_defaults(func=_cmd_simulate)
+    p = sub.add_parser("nonlinear", help="where the linear reference stops holding: the "
+                       "damper's lag (lag) and the tyre's lift-off (liftoff) against the ideal")
+    p.add_argument("study", choices=("lag", "liftoff"),
+                   help="lag: every law on S4 against tau = 0-40 ms; liftoff: S0 and S4 on "
+                        "grades A-H with a tyre that can leave the road")
+    p.add_argument("--seeds", type=_positive_int, default=4, help="road seeds (4)")
+    p.add_argument("--duration", type=_positive, default=50.0, help="run length in s (50)")
+    p.add_argument("--warmup", type=_finite_nonneg, default=5.0,
+                   help="initial seconds left out of every metric (5)")
+    p.add_argument("--dt", type=_positive, default=1e-3, help="RK4 step in s (0.001)")
+    _add_road_args(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_cmd_nonlinear)
     p = sub.add_parser("road", help="ISO 8608 classification of a measured road profile, or a "
                        "synthesized profile of known class")
     rsub = p.add_subparsers(dest="road_command", required=True, parser_class=_Parser)

@@ -300,6 +300,10 @@ def modes(car, c):
     if not _is_stable(A):
         A, B, Cy, hidden = minimal_part(A, B, Cy)
     lam = np.linalg.eigvals(A)
+    if lam.size == 0:
+        raise NumericalError(f"with the damper at c = {c:g} N s/m no mode of the car reaches its "
+                             "outputs at the rank tolerance of the hidden-mode test: element "
+                             "values too far apart for double precision")
     mag = np.abs(lam)
     zeta = np.where(mag > 0, -lam.real / np.where(mag > 0, mag, 1.0), 0.0)
     k = int(np.argmin(zeta))

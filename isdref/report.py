@@ -44,9 +44,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from . import (crosscheck, figures, fullvehicle, linear, optimize, outdir,  # noqa: E402
-               paper, quartercar, schematic, standard, strictjson, table2, topology, vehicle,
-               vehiclemjcf)
+from . import (crosscheck, figures, fullvehicle, linear, nonlinear, optimize,  # noqa: E402
+               outdir, paper, quartercar, schematic, standard, strictjson, table2, topology,
+               vehicle, vehiclemjcf)
 from .errors import IsdrefError  # noqa: E402
 from .road import Road  # noqa: E402
 
@@ -61,7 +61,8 @@ PROFILES = {
               "standard": dict(starts=1, stiffness=(20e3, 60e3)),
               "vehicle": dict(speeds=(20.0,), seeds=(0,), duration=10.0, warmup=2.0),
               "topology": dict(max_elements=1, starts=1, stage="pdd", scheduler="serial",
-                               top=1, budget=30, seeds=(0,), duration=5.0, band_seeds=2)},
+                               top=1, budget=30, seeds=(0,), duration=5.0, band_seeds=2),
+              "nonlinear": dict(seeds=2, duration=4.0, warmup=1.0)},
     "quick": {"table2": dict(seeds=20, duration=100.0),
               "fig4": dict(n_cmax=21, n_cmin=11, seeds=2, duration=50.0),
               "crosscheck": dict(duration=10.0),
@@ -70,7 +71,8 @@ PROFILES = {
               "design": dict(budget=450, seeds=(0, 1, 2, 3), duration=50.0),
               "standard": dict(starts=3),
               "vehicle": dict(seeds=(0, 1), duration=60.0, warmup=5.0),
-              "topology": dict(max_elements=3, starts=4, stage="linear", scheduler="local")},
+              "topology": dict(max_elements=3, starts=4, stage="linear", scheduler="local"),
+              "nonlinear": dict(seeds=4, duration=50.0, warmup=5.0)},
     "full": {"table2": dict(seeds=100, duration=200.0),
              "fig4": dict(n_cmax=41, n_cmin=21, seeds=8, duration=200.0),
              "crosscheck": dict(duration=30.0),
@@ -79,7 +81,8 @@ PROFILES = {
              "design": dict(budget=1500, seeds=(0, 1, 2, 3), duration=50.0),
              "standard": dict(starts=6),
              "vehicle": dict(seeds=tuple(range(8)), duration=120.0, warmup=5.0),
-             "topology": dict(max_elements=5, starts=4, stage="pdd", scheduler="local")},
+             "topology": dict(max_elements=5, starts=4, stage="pdd", scheduler="local"),
+             "nonlinear": dict(seeds=10, duration=100.0, warmup=5.0)},
 }
 
 INTERPRETATIONS = {
@@ -107,8 +110,8 @@ INTERPRETATIONS = {
 }
 
 STAGES = ("linear reference", "cross-validation", "Table 2 regression", "Figure 4", "Figures 5-7",
-          "controller comparison", "design problem", "standard layouts", "full vehicle",
-          "topology search", "figures")
+          "controller comparison", "where linearity ends", "design problem", "standard layouts",
+          "full vehicle", "topology search", "figures")
 _FILE_STAGES = ("figure files", "documents")
 _PDF_STAGE = "PDF"
 
@@ -223,6 +226,9 @@ def build(profile="quick", stages=None):
     stages.start("controller comparison")
     ctrl = figures.controllers_data(**cfg["controllers"])
     res["controllers"] = ctrl
+    stages.start("where linearity ends")
+    res["nonlinear"] = {"lag": nonlinear.lag_study(**cfg["nonlinear"]).to_dict(),
+                        "liftoff": nonlinear.liftoff_study(**cfg["nonlinear"]).to_dict()}
     stages.start("design problem")
     res["design"] = design_problem(**cfg["design"])
     stages.start("standard layouts")
@@ -434,6 +440,7 @@ def _tables(res):
                                 for c in res["claims"]]),
     }
     tables.update(_vehicle_tables(res))
+    tables.update(_nonlinear_tables(res))
     tables.update(_topology_tables(res["topology"]))
     ab = t2["analysis"].get("ablations", {})
     tables["ablations"] = pd.DataFrame([{"structure": s, "variant": label,
@@ -730,6 +737,8 @@ def _sec_findings(res, tables):
     fv = res["full_vehicle_verdict"]
     text += ["", f"Beyond the paper, on a full car ([Full vehicle](#full_vehicle)): {fv['text']}."]
     text += ["", f"Topology ([Topology search](#topology)): {_topology_sentence(res['topology'])}."]
+    text += ["", f"Beyond the linear model ([Where linearity ends](#nonlinear)): "
+             f"{_nonlinear_sentence(res['nonlinear'])}."]
     if res["provenance"]["profile"] == "smoke":
         text += ["", "**Smoke profile: a check of the report's machinery; its statistics mean "
                  "nothing.**"]
@@ -966,6 +975,87 @@ def _sec_controllers(res, tables):
                                     ctrl),))
 
 
+def _nonlinear_tables(res):
+    """The lag study as law x tau (J1 against the passive S0, rank) and the lift-off study
+    as structure x grade."""
+    lag = res["nonlinear"]["lag"]
+    main = [r for r in lag["rows"] if r["dt"] == lag["settings"]["dt"]]
+    lag_df = pd.DataFrame([{"law": r["law"], "tau (ms)": 1e3 * r["tau"],
+                            "J1 (m/s^2)": r["J1"][0], "+- 95 %": r["J1"][1],
+                            "J1 vs passive S0 (%)": 100 * r["J1_vs_passive"], "rank": r["rank"],
+                            "RMS jerk (m/s^3)": r["jerk"][0]} for r in main])
+    lift = res["nonlinear"]["liftoff"]
+    lift_df = pd.DataFrame([{"structure": r["structure"], "law": r["law"], "grade": r["grade"],
+                             "time off road (%)": 100 * r["liftoff"][0],
+                             **{f"{k} change (%)": 100 * r["change"][k][0]
+                                for k in ("J1", "J2", "J3")},
+                             "J3 change +- 95 % (%)": 100 * r["change"]["J3"][1]}
+                            for r in lift["rows"]])
+    return {"nonlinear_lag": lag_df, "nonlinear_liftoff": lift_df}
+
+
+def _nonlinear_sentence(nl):
+    """One line for the findings: PDD's gain with the slowest lag, and lift-off's onset."""
+    s = nl["lag"]["settings"]
+    main = [r for r in nl["lag"]["rows"] if r["dt"] == s["dt"] and r["law"] == "pdd"]
+    ideal, slow = min(main, key=lambda r: r["tau"]), max(main, key=lambda r: r["tau"])
+    onset = ", ".join(f"{k} from grade {g}" if g else f"{k} on no grade"
+                      for k, g in nl["liftoff"]["onset"].items())
+    return (f"PDD's J1 gain over the passive S0 goes from {100 * ideal['J1_vs_passive']:+.1f} % "
+            f"with an ideal damper to {100 * slow['J1_vs_passive']:+.1f} % with a "
+            f"{1e3 * slow['tau']:g} ms lag; the linear tyre is off by more than "
+            f"{100 * nonlinear.THRESHOLD:g} % once the wheel lifts off ({onset})")
+
+
+def _sec_nonlinear(res, tables):
+    lag, lift = res["nonlinear"]["lag"], res["nonlinear"]["liftoff"]
+    s = lag["settings"]
+    main = [r for r in lag["rows"] if r["dt"] == s["dt"]]
+    by = {(r["law"], r["tau"]): r for r in main}
+    taus = sorted({r["tau"] for r in main})
+    pdd = ", ".join(f"{100 * by[('pdd', t)]['J1_vs_passive']:+.1f} % at {1e3 * t:g} ms"
+                    for t in taus)
+    first = {t: min((r for r in main if r["tau"] == t), key=lambda r: r["J1"][0])["law"]
+             for t in taus}
+    ideal, lagged = taus[0], taus[1] if len(taus) > 1 else taus[0]
+    onoff = ", ".join(f"{k.upper()} {100 * by[(k, ideal)]['J1_vs_passive']:+.0f} % ideal, "
+                      f"{100 * by[(k, lagged)]['J1_vs_passive']:+.0f} % at {1e3 * lagged:g} ms"
+                      for k in ("add", "sh-add") if (k, ideal) in by)
+    jerk = [r for r in lag["rows"] if r["dt"] != s["dt"] and r["tau"] == ideal]
+    steps = "; ".join(
+        f"{r['law']} {by[(r['law'], ideal)]['jerk'][0]:.0f} -> {r['jerk'][0]:.0f} m/s^3 at dt "
+        f"{r['dt']:g} s" for r in jerk)
+    onset = ", ".join(f"{k} from grade {g}" if g else f"{k}: no grade" for k, g in
+                      lift["onset"].items())
+    c_rows = {r["structure"]: r for r in lift["rows"] if r["grade"] == "C"}
+    at_c = ", ".join(f"{k} {100 * r['liftoff'][0]:.2f} % of the time (J3 "
+                     f"{100 * r['change']['J3'][0]:+.2f} %)" for k, r in c_rows.items())
+    body = "\n".join([
+        "The paper's model is linear but for the law: an ideal damper that follows its command "
+        "within a step, and a tyre that pulls the wheel down when it leaves the road. Here both "
+        "engines model a damper with a first-order lag tau and a tyre that can lift off "
+        "(docs: *Beyond the linear reference*), on common roads "
+        f"({_runs(s['seeds'], s['duration'])}, 95 % Student intervals).",
+        "",
+        f"- **The damper's lag.** PDD's J1 against the passive S0: {pdd}. Best law per lag: "
+        + ", ".join(f"{first[t]} at {1e3 * t:g} ms" for t in taus) + f" ({_ref('tab-nonlinear_lag')}).",
+        f"- **The ideal on-off damper misjudges the baselines**: {onoff}. The controller "
+        "comparison above, with ideal dampers, is no evidence for a ranking of the laws.",
+        f"- **Jerk of an ideal on-off damper is a property of the step**: {steps}.",
+        f"- **Tyre lift-off** changes J1-J3 by more than {100 * nonlinear.THRESHOLD:g} % "
+        f"(beyond its interval): {onset}; on grade C the wheel is off the road {at_c} "
+        f"({_ref('tab-nonlinear_liftoff')}).",
+    ])
+    return Section("nonlinear", "Where linearity ends", body, tables=(
+        TableRef("nonlinear_lag", "Every law on S4 (Table 2 values, its cmin/cmax) against the "
+                 "damper's lag tau; J1 against the passive S0 on the same roads; rank by J1 "
+                 "among the laws at that lag.", tables["nonlinear_lag"]),
+        TableRef("nonlinear_liftoff", "S0 (passive) and S4 (PDD) with a tyre that can leave the "
+                 "road against the linear tyre, per grade of eq. 14's road at "
+                 f"{lift['settings']['speed']:g} m/s; change = lifting / linear - 1 per seed.",
+                 tables["nonlinear_liftoff"])))
+
+
 def _sec_standard(res, tables):
     std = tables["standard_layouts"].copy()
     std["objective"] = std["objective"].map({"J1": "J1 (m/s^2)", "J3": "J3 (N)"})
@@ -1166,7 +1256,7 @@ def _sec_provenance(res, tables):
 
 SECTIONS = (_sec_findings, _sec_verdicts, _sec_interpretations, _sec_schematics, _sec_table1,
             _sec_table2, _sec_linear, _sec_crosscheck, _sec_fig4, _sec_fig5, _sec_fig6,
-            _sec_fig7, _sec_controllers, _sec_standard, _sec_vehicle, _sec_topology,
+            _sec_fig7, _sec_controllers, _sec_nonlinear, _sec_standard, _sec_vehicle, _sec_topology,
             _sec_design, _sec_provenance)
 """The report's sections in order: each builds one :class:`Section` from the results and
 the tables. Add a section by adding its builder here."""

@@ -184,6 +184,14 @@ def test_fuzz_simulate_options(capsys, structure, sets, dt, duration):
     _clean_exit(*run(capsys, *args))
 
 
+def test_a_car_whose_modes_all_hide_is_exit_3_not_a_traceback(capsys):
+    # found by test_fuzz_linear_options: with k1 = 3.2e10 N/m and c = 0, the hidden-mode
+    # test's rank tolerance hides every mode (numpy's argmin of nothing was a traceback)
+    code, out, err = run(capsys, "linear", "S0", "--set", "k1=31509678233.0", "--damping", "0",
+                         "--json")
+    assert code == 3 and out == "" and one_error_line(err) and "no mode" in err
+
+
 def test_isdref_error_exit_codes():
     assert IsdrefError.exit_code == 2 and NumericalError.exit_code == 3
     assert issubclass(NumericalError, IsdrefError)

@@ -1,0 +1,252 @@
+"""Where the linear reference stops holding: a real damper (lag, force limit) and a tyre that
+leaves the road, against the ideal damper and the linear tyre of the paper's model.
+
+Two studies, each on common random roads (every case sees the same seeds, so differences
+between cases are paired) and each with 95 % confidence intervals of its Monte Carlo means
+(mean +- t s / sqrt(seeds), Student's t with seeds - 1 degrees of freedom):
+
+* :func:`lag_study`: every damping law on S4 (its cmin, cmax) against the damper's lag
+  tau, with the passive S0 strut as the baseline: J1-J3, RMS body jerk, and each law's J1
+  rank. An ideal on-off damper switches within one solver step, so its jerk depends on
+  the step; ``dts`` repeats the ideal and one lagged damper at other steps to show it.
+* :func:`liftoff_study`: S0 (passive) and S4 (PDD) on ISO 8608 grades A-H with the linear
+  tyre and with one that can leave the road (:mod:`isdref.engine`, ``tire_liftoff``):
+  the time off the road and the change of J1-J3, and the first grade where that change
+  exceeds :data:`THRESHOLD`.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from . import controllers, engine
+from .road import GRADES, Road
+
+TAUS = (0.0, 0.005, 0.01, 0.02, 0.04)          # s: ideal, then typical valve/MR dampers
+THRESHOLD = 0.01                               # relative change of a metric that counts
+
+
+def _ci(values):
+    """Mean and 95 % half-width of per-seed values (Student's t with seeds - 1 degrees of
+    freedom; 0 for one seed)."""
+    from scipy import stats
+    a = np.asarray(values, dtype=float)
+    if a.size < 2:
+        return float(a.mean()), 0.0
+    return float(a.mean()), float(stats.t.ppf(0.975, a.size - 1) * a.std(ddof=1)
+                                  / math.sqrt(a.size))
+
+
+def _stats(res):
+    """J1-J3 and RMS jerk of parameter set 0 of an engine Result: {name: [mean, ci95]}."""
+    J = res.J[0]
+    out = {k: list(_ci(J[:, i])) for i, k in enumerate(("J1", "J2", "J3"))}
+    out["jerk"] = list(_ci(res.jerk_rms[0]))
+    return out
+
+
+@dataclass(frozen=True)
+class LagStudy:
+    """J1-J3 and jerk of every law against the damper's lag (:func:`lag_study`).
+
+    Attributes
+    ----------
+    rows : list of dict
+        One per (law, tau, dt): ``law``, ``structure``, ``tau`` (s), ``dt`` (s), and
+        ``J1``, ``J2``, ``J3``, ``jerk`` as [mean, 95 % half-width] (m/s^2, m, N, m/s^3),
+        ``J1_vs_passive`` (the mean J1 over the passive S0's on the same roads, minus 1)
+        and ``rank`` (J1 rank among the laws at that tau and the main step, 1 = best).
+    settings : dict
+        Structure, seeds, duration, dt, road and the passive baseline.
+    """
+
+    rows: list
+    settings: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        """Plain data."""
+        return {"rows": self.rows, "settings": self.settings}
+
+    def to_frame(self) -> pd.DataFrame:
+        """One row per case, means and half-widths in columns."""
+        flat = []
+        for r in self.rows:
+            d = {k: r[k] for k in ("law", "tau", "dt", "J1_vs_passive", "rank")}
+            for k in ("J1", "J2", "J3", "jerk"):
+                d[k], d[f"{k}_ci95"] = r[k]
+            flat.append(d)
+        return pd.DataFrame(flat)
+
+    def to_text(self) -> str:
+        """A table: J1 (+- 95 %) and jerk per law and lag, at the main step."""
+        s = self.settings
+        lines = [f"{s['structure']} on {s['road']}, {s['seeds']} seeds x {s['duration']:g} s, "
+                 f"dt {s['dt']:g} s; passive S0 J1 {s['passive_J1'][0]:.4g} "
+                 f"+- {s['passive_J1'][1]:.2g} m/s^2 (95 %)",
+                 f"{'law':11s} {'tau ms':>6s} {'J1 m/s^2':>16s} {'vs S0':>7s} {'rank':>4s} "
+                 f"{'jerk m/s^3':>16s}"]
+        for r in self.rows:
+            if r["dt"] != s["dt"]:
+                continue
+            lines.append(f"{r['law']:11s} {1e3 * r['tau']:6.0f} {r['J1'][0]:9.4g} +- "
+                         f"{r['J1'][1]:<5.2g} {100 * r['J1_vs_passive']:+6.1f}% {r['rank']:4d} "
+                         f"{r['jerk'][0]:9.4g} +- {r['jerk'][1]:<5.2g}")
+        others = [r for r in self.rows if r["dt"] != s["dt"]]
+        if others:
+            lines.append("jerk against the step (m/s^3):")
+            for r in others:
+                main = next(q for q in self.rows if q["law"] == r["law"] and q["tau"] == r["tau"]
+                            and q["dt"] == s["dt"])
+                lines.append(f"  {r['law']:11s} tau {1e3 * r['tau']:4.0f} ms: dt {r['dt']:g} s "
+                             f"{r['jerk'][0]:.4g}, dt {s['dt']:g} s {main['jerk'][0]:.4g}")
+        return "\n".join(lines)
+
+
+def lag_study(taus=TAUS, laws=None, structure="S4", seeds=4, duration=50.0, dt=1e-3,
+              road=None, warmup=5.0, dts=(5e-4,)):
+    """Every law on `structure` against the damper's lag (module docstring).
+
+    Parameters
+    ----------
+    taus : sequence of float
+        Lags, s (0: the ideal damper).
+    laws : sequence of str, optional
+        Default: every law but passive.
+    structure : str
+    seeds : int
+        Road seeds 0 .. seeds - 1, common to every case.
+    duration, dt, warmup : float
+        s.
+    road : road.Road, optional
+    dts : sequence of float
+        Further steps at which the ideal damper and the largest lag are repeated.
+
+    Returns
+    -------
+    LagStudy
+    """
+    road = road or Road()
+    laws = list(laws or [k for k in controllers.LAWS if k != "passive"])
+    sd = list(range(seeds))
+    base = engine.simulate("S0", None, "passive", sd, duration, dt, road, warmup)
+    passive_j1 = base.J[0, :, 0]
+    rows = []
+    for tau in taus:
+        for law in laws:
+            res = engine.simulate(structure, None, law, sd, duration, dt, road, warmup, tau=tau)
+            rows.append({"law": law, "structure": structure, "tau": float(tau), "dt": dt,
+                         **_stats(res),
+                         "J1_vs_passive": float(res.J[0, :, 0].mean() / passive_j1.mean() - 1)})
+        ranked = sorted((r for r in rows if r["tau"] == tau), key=lambda r: r["J1"][0])
+        for i, r in enumerate(ranked):
+            r["rank"] = i + 1
+    for h in dts:
+        for tau in (0.0, max(taus)):
+            for law in laws:
+                res = engine.simulate(structure, None, law, sd, duration, h, road, warmup,
+                                      tau=tau)
+                rows.append({"law": law, "structure": structure, "tau": float(tau), "dt": h,
+                             **_stats(res), "J1_vs_passive": float(
+                                 res.J[0, :, 0].mean() / passive_j1.mean() - 1), "rank": 0})
+    return LagStudy(rows, {"structure": structure, "seeds": seeds, "duration": duration,
+                           "dt": dt, "warmup": warmup, "road": road.describe(),
+                           "passive_J1": list(_ci(passive_j1))})
+
+
+@dataclass(frozen=True)
+class LiftoffStudy:
+    """The linear tyre against one that can leave the road, grade by grade
+    (:func:`liftoff_study`).
+
+    Attributes
+    ----------
+    rows : list of dict
+        One per (structure, grade): ``structure``, ``law``, ``grade``, ``liftoff`` (time
+        fraction off the road, [mean, 95 %]), ``linear`` and ``lifting`` (J1-J3 and jerk,
+        [mean, 95 %] each), ``change`` (relative change of each mean J from the linear tyre's).
+    onset : dict
+        Per structure, the first grade whose J1, J2 or J3 changes by more than
+        :data:`THRESHOLD` (None: none of the grades).
+    settings : dict
+    """
+
+    rows: list
+    onset: dict
+    settings: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        """Plain data."""
+        return {"rows": self.rows, "onset": self.onset, "settings": self.settings}
+
+    def to_frame(self) -> pd.DataFrame:
+        """One row per (structure, grade)."""
+        return pd.DataFrame([{"structure": r["structure"], "grade": r["grade"],
+                              "liftoff": r["liftoff"][0],
+                              **{f"{k}_change": r["change"][k][0] for k in ("J1", "J2", "J3")},
+                              **{f"{k}_change_ci95": r["change"][k][1]
+                                 for k in ("J1", "J2", "J3")}}
+                             for r in self.rows])
+
+    def to_text(self) -> str:
+        """A table: time off the road and the change of J1-J3 per grade."""
+        s = self.settings
+        lines = [f"{s['seeds']} seeds x {s['duration']:g} s at {s['speed']:g} m/s, dt "
+                 f"{s['dt']:g} s; change = lifting tyre / linear tyre - 1",
+                 f"{'strut':6s} {'grade':5s} {'off road':>9s} {'J1 change':>16s} "
+                 f"{'J2 change':>16s} {'J3 change':>16s}   (95 %, paired over seeds)"]
+        for r in self.rows:
+            c = r["change"]
+            lines.append(f"{r['structure']:6s} {r['grade']:5s} {100 * r['liftoff'][0]:8.2f}% "
+                         + " ".join(f"{100 * c[k][0]:+7.2f}% +- {100 * c[k][1]:<5.2f}"
+                                    for k in ("J1", "J2", "J3")))
+        for k, g in self.onset.items():
+            lines.append(f"{k}: the tyre's lift-off changes a metric by more than "
+                         f"{100 * THRESHOLD:g} % (beyond its 95 % interval) from grade {g}" if g else
+                         f"{k}: no grade changes a metric by more than {100 * THRESHOLD:g} %")
+        return "\n".join(lines)
+
+
+def liftoff_study(grades="ABCDEFGH", cases=(("S0", "passive"), ("S4", "pdd")), seeds=4,
+                  duration=50.0, dt=1e-3, speed=20.0, warmup=5.0):
+    """The linear tyre against a lifting one on every grade (module docstring).
+
+    Parameters
+    ----------
+    grades : iterable of str
+        ISO 8608 grades of isdref's road (eq. 14; :mod:`isdref.road`).
+    cases : sequence of (str, str)
+        (structure, law) pairs.
+    seeds : int
+    duration, dt, warmup : float
+        s.
+    speed : float
+        m/s.
+
+    Returns
+    -------
+    LiftoffStudy
+    """
+    sd = list(range(seeds))
+    rows, onset = [], {}
+    for structure, law in cases:
+        onset[structure] = None
+        for grade in grades:
+            road = Road(grade=grade, speed=speed)
+            lin = engine.simulate(structure, None, law, sd, duration, dt, road, warmup)
+            lift = engine.simulate(structure, None, law, sd, duration, dt, road, warmup,
+                                   tire_liftoff=True)
+            change = {k: list(_ci(lift.J[0, :, i] / lin.J[0, :, i] - 1))    # paired per seed
+                      for i, k in enumerate(("J1", "J2", "J3"))}
+            rows.append({"structure": structure, "law": law, "grade": grade,
+                         "gq": GRADES[grade], "liftoff": list(_ci(lift.frac_liftoff[0])),
+                         "linear": _stats(lin), "lifting": _stats(lift),
+                         "change": change})
+            if onset[structure] is None and any(abs(m) - h > THRESHOLD       # beyond its CI
+                                                for m, h in change.values()):
+                onset[structure] = grade
+    return LiftoffStudy(rows, onset, {"seeds": seeds, "duration": duration, "dt": dt,
+                                      "speed": speed, "warmup": warmup,
+                                      "threshold": THRESHOLD})

@@ -1,0 +1,70 @@
+"""The studies of where the linear reference stops holding (damper lag, tyre lift-off), run
+small: their rows are the engine's runs, their intervals Student's, their onset honest."""
+import json
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from isdref import engine, nonlinear
+from isdref.road import Road
+from test_cli import run
+
+
+def test_the_interval_is_students_t():
+    m, h = nonlinear._ci([1.0, 2.0, 4.0])
+    assert m == pytest.approx(7 / 3)
+    assert h == pytest.approx(stats.t.ppf(0.975, 2) * np.std([1, 2, 4], ddof=1) / math.sqrt(3))
+    assert nonlinear._ci([5.0]) == (5.0, 0.0)
+
+
+@pytest.fixture(scope="module")
+def lag():
+    return nonlinear.lag_study(taus=(0.0, 0.02), laws=("pdd", "add"), seeds=2, duration=4.0,
+                               warmup=1.0, dts=(5e-4,))
+
+
+def test_a_lag_study_row_is_the_engines_run(lag):
+    row = next(r for r in lag.rows if r["law"] == "add" and r["tau"] == 0.02 and r["dt"] == 1e-3)
+    res = engine.simulate("S4", None, "add", [0, 1], 4.0, 1e-3, Road(), 1.0, tau=0.02)
+    assert row["J1"][0] == pytest.approx(res.J[0, :, 0].mean(), rel=1e-15)
+    base = engine.simulate("S0", None, "passive", [0, 1], 4.0, 1e-3, Road(), 1.0)
+    assert row["J1_vs_passive"] == pytest.approx(res.J[0, :, 0].mean()
+                                                 / base.J[0, :, 0].mean() - 1, rel=1e-12)
+    ranks = sorted(r["rank"] for r in lag.rows if r["tau"] == 0.02 and r["dt"] == 1e-3)
+    assert ranks == [1, 2]
+    assert len(lag.rows) == 4 + 4                      # 2 lags x 2 laws, then 2 x 2 at dt/2
+
+
+def test_a_lag_study_prints_and_frames(lag):
+    text = lag.to_text()
+    assert "passive S0 J1" in text and "jerk against the step" in text
+    frame = lag.to_frame()
+    assert list(frame.columns[:5]) == ["law", "tau", "dt", "J1_vs_passive", "rank"]
+    assert len(frame) == len(lag.rows)
+
+
+def test_a_lift_off_study_changes_nothing_where_the_wheel_stays_down():
+    res = nonlinear.liftoff_study(grades="AF", seeds=2, duration=4.0, warmup=1.0)
+    a = [r for r in res.rows if r["grade"] == "A"]
+    assert all(r["liftoff"] == [0.0, 0.0] and r["change"]["J1"] == [0.0, 0.0] for r in a)
+    f = [r for r in res.rows if r["grade"] == "F"]
+    assert all(r["liftoff"][0] > 0.1 and r["change"]["J3"][0] < -0.1 for r in f)
+    assert res.onset == {"S0": "F", "S4": "F"}
+
+
+def test_the_onset_needs_a_change_beyond_its_interval(monkeypatch):
+    monkeypatch.setattr(nonlinear, "THRESHOLD", 10.0)         # no change is that large
+    assert nonlinear.liftoff_study(grades="H", seeds=2, duration=2.0,
+                                   warmup=0.5).onset == {"S0": None, "S4": None}
+
+
+def test_the_command_line_runs_both_studies():
+    out = run("nonlinear", "liftoff", "--seeds", "2", "--duration", "2", "--warmup", "0.5",
+              "--json")
+    assert out.returncode == 0, out.stderr
+    assert set(json.loads(out.stdout)) == {"rows", "onset", "settings"}
+    assert run("nonlinear", "liftoff", "--grade", "C").returncode == 2
+    text = run("nonlinear", "lag", "--seeds", "2", "--duration", "2", "--warmup", "0.5").stdout
+    assert "sh-add" in text and "tau ms" in text

@@ -179,7 +179,8 @@ def main():
     ivp = [rk45(short) for _ in range(args.repeats)]
     car = quartercar.build("S4")
     pk = engine.pack([car])
-    pattern, _, _ = engine.table(pk, np.zeros((1, engine.controllers.N_SLOTS)), 1, [np.inf])
+    pattern, _, _ = engine.table(pk, np.zeros((1, engine.controllers.N_SLOTS)), 1, [np.inf],
+                                 [(np.inf, 0.0)])
     flops = flops_per_step(pattern)
     peak = [achievable(engine.THREADS, int(min(20.0, args.duration) / DT))
             for _ in range(args.repeats)]

@@ -250,11 +250,11 @@ def _cmd_simulate(args):
     if args.engine == "mujoco":
         res = mjengine.simulate(layout, values, law, seeds, args.duration, args.dt, road,
                                 warmup=args.warmup, vehicle=vehicle,
-                                tire_liftoff=args.tire_liftoff, **options)
+                                tire_liftoff=args.tire_liftoff, stops=args.stops, **options)
     else:
         res = engine.simulate(layout, values, law, seeds, args.duration, args.dt, road,
                               warmup=args.warmup, progress=True, vehicle=vehicle,
-                              tire_liftoff=args.tire_liftoff, **options)
+                              tire_liftoff=args.tire_liftoff, stops=args.stops, **options)
     car = quartercar.build(layout, values, vehicle)
     out = {"structure": car.name, "expression": layout.expression, "vehicle": car.vehicle,
            "controller": law,
@@ -262,6 +262,8 @@ def _cmd_simulate(args):
            "weak_mode": _weak_mode(car, law), "seeds": seeds, "duration": args.duration,
            "dt": args.dt, "warmup": args.warmup, "options": options,
            "tire": {"liftoff": args.tire_liftoff, "static_load": car.static_tire_load},
+           "stops": (None if args.stops is None else
+                     {"stroke": args.stops[0], "stiffness": args.stops[1]}),
            "parameters": car.params, "road": road.to_dict()}
     _warn(out["warnings"])
     if args.json:
@@ -304,6 +306,12 @@ def _print_simulate(out):
     if out["tire"]["liftoff"]:
         print(f"  tyre: off the road {100 * out['frac_liftoff']:.2f} % of the time (it lifts "
               f"off at a dynamic load of {out['tire']['static_load']:.5g} N, its static load)")
+    if out["stops"]:
+        st_ = out["stops"]
+        print(f"  bump stops (stroke {st_['stroke']:g} m, {st_['stiffness']:g} N/m): on them "
+              f"{100 * out['frac_on_stops']:.2f} % of the time, at most "
+              f"{out['beyond_stroke']:.4g} m beyond the stroke (peak force "
+              f"{st_['stiffness'] * out['beyond_stroke']:.5g} N)")
     print(f"  growth (RMS body acc., 2nd half / 1st half): {out['growth']:.3f}")
     if out["weak_mode"]:
         w = out["weak_mode"]
@@ -360,6 +368,13 @@ def _cmd_road_make(args):
 def _warn(messages):
     for m in messages:
         print(f"isdref: warning: {m}", file=sys.stderr)
+
+
+def _stops(text):
+    stroke, sep, stiffness = text.partition(":")
+    if not sep:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected STROKE:STIFFNESS, e.g. 0.08:2e5")
+    return _positive(stroke), _positive(stiffness)
 
 
 def _positive_int(text):
@@ -718,6 +733,9 @@ def make_parser():
                         "TAU s (0: at once)")
     p.add_argument("--force-limit", type=_positive, metavar="F",
                    help="the controlled damper's force saturates at F N (default: no limit)")
+    p.add_argument("--stops", type=_stops, metavar="STROKE:STIFFNESS",
+                   help="bump stops: free travel |z_s - z_u| <= STROKE m, a spring of STIFFNESS "
+                        "N/m beyond it (default: none)")
     p.add_argument("--tire-liftoff", action="store_true",
                    help="the tyre can leave the road: it never pulls, so its dynamic load "
                         "stops at the static load (ms + mu) g (default: the linear tyre)")

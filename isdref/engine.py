@@ -111,7 +111,7 @@ def _row(C, p, i, x, n):
 
 
 @njit(cache=True, inline="always", fastmath=_FAST)
-def _damping(p, Cm, dr, du, n, x, zr, c_last, law, cp, lagged, w_lift):
+def _damping(p, Cm, dr, du, n, x, zr, c_last, law, cp, lagged, w_lift, s_stop, k_stop):
     """Measurements of the suspension and the law's damping command (N s/m).
 
     The rest of the strut's force f_rest is affine in the damper force u = c v:
@@ -119,7 +119,8 @@ def _damping(p, Cm, dr, du, n, x, zr, c_last, law, cp, lagged, w_lift):
     (or, with the damper's lag, the realized) coefficient `c_last`, the force limited to
     f_max when the damper has one (S1's algebraic loop, DIGEST section 3). Returns (c, v,
     acc at u = 0). `w_lift` is the static tyre load (N) of a tyre that can leave the road
-    (inf: it cannot), as in the generated kernel.
+    (inf: it cannot), `s_stop` and `k_stop` the stroke (m, inf: none) and stiffness (N/m)
+    of the bump stops, which the law sees as part of the strut, as in the generated kernel.
     """
     v = _row(Cm, p, V, x, n)
     acc0 = _row(Cm, p, BODY_ACC, x, n) + dr[p, BODY_ACC] * zr
@@ -127,6 +128,11 @@ def _damping(p, Cm, dr, du, n, x, zr, c_last, law, cp, lagged, w_lift):
     if w_lift < np.inf:             # a lifted wheel: the tyre pulls with its static load only
         tire = _row(Cm, p, TIRE_LOAD, x, n) + dr[p, TIRE_LOAD] * zr
         acc0 += dr[p, BODY_ACC] * (min(w_lift - tire, 0.0) / dr[p, TIRE_LOAD])
+    if s_stop < np.inf:             # a bump stop pushes like a spring of the strut
+        trav = _row(Cm, p, TRAVEL, x, n)
+        fs = stop_force(trav, s_stop, k_stop)
+        acc0 += du[p, BODY_ACC] * fs
+        f0 += du[p, F_REST] * fs + fs
     f_max = cp[p, F_MAX]
     if f_max < np.inf:                                    # the damper's realized force
         um = min(max(c_last * v, -f_max), f_max)
@@ -147,29 +153,42 @@ def _damping(p, Cm, dr, du, n, x, zr, c_last, law, cp, lagged, w_lift):
 
 
 @njit(cache=True, fastmath=_FAST)
-def damping_command(Cm, dr, du, x, zr, c_last, law, cp, lagged, w_lift):
+def damping_command(Cm, dr, du, x, zr, c_last, law, cp, lagged, w_lift, s_stop, k_stop):
     """The damping command for one state `x` of parameter set 0.
 
     Used by engines that integrate the model themselves (MuJoCo's control
     callback), so that they run the very same measurement and law code.
     """
-    return _damping(0, Cm, dr, du, x.shape[0], x, zr, c_last, law, cp, lagged, w_lift)[0]
+    return _damping(0, Cm, dr, du, x.shape[0], x, zr, c_last, law, cp, lagged, w_lift, s_stop,
+                    k_stop)[0]
 
 
 @njit(cache=True, inline="always", fastmath=_FAST)
-def _sample(m, has_prev, dt, acc, trav, tire, c, cmin, cmax, ctol, w_lift):
+def stop_force(trav, s_stop, k_stop):
+    """The bump stops' force (N, in the sense of the damper's u: resisting the travel):
+    a spring k_stop acting beyond the stroke, abs(travel) <= s_stop (m), zero within it."""
+    return k_stop * (trav - min(max(trav, -s_stop), s_stop))
+
+
+@njit(cache=True, inline="always", fastmath=_FAST)
+def _sample(m, has_prev, dt, acc, trav, tire, c, cmin, cmax, ctol, w_lift, s_stop):
     """One output sample added to a run's streamed metrics (a pure function, so that the
     kernel keeps them in registers).
 
     ``m`` = (sum acc^2, sum travel^2, sum tire^2, sum jerk^2, samples at cmin, between,
-    at cmax, regime switches, samples with the wheel off the road, last acc, last regime):
-    J1-J3 and body jerk, the damper's time at cmin / in between / at cmax with the
-    switches between them, and the time the tyre's load is its static load `w_lift`
-    (dynamic load >= w_lift: no contact force).
+    at cmax, regime switches, samples with the wheel off the road, samples on a bump stop,
+    the largest travel beyond the stroke, last acc, last regime): J1-J3 and body jerk, the
+    damper's time at cmin / in between / at cmax with the switches between them, the time
+    the tyre's load is its static load `w_lift` (dynamic load >= w_lift: no contact
+    force), and the time and depth beyond the stroke `s_stop`.
     """
-    s0, s1, s2, s3, n0, n1, n2, sw, nl, acc_prev, regime = m
+    s0, s1, s2, s3, n0, n1, n2, sw, nl, ns, mx, acc_prev, regime = m
     if tire >= w_lift:
         nl += 1
+    beyond = abs(trav) - s_stop
+    if beyond > 0.0:
+        ns += 1
+        mx = max(mx, beyond)
     g = 0 if c <= cmin + ctol else (2 if c >= cmax - ctol else 1)
     if g == 0:
         n0 += 1
@@ -182,8 +201,8 @@ def _sample(m, has_prev, dt, acc, trav, tire, c, cmin, cmax, ctol, w_lift):
         s3 += jerk * jerk
         if g != regime:
             sw += 1
-    return (s0 + acc * acc, s1 + trav * trav, s2 + tire * tire, s3, n0, n1, n2, sw, nl, acc,
-            float(g))
+    return (s0 + acc * acc, s1 + trav * trav, s2 + tire * tire, s3, n0, n1, n2, sw, nl, ns, mx,
+            acc, float(g))
 
 
 @njit(cache=True)
@@ -191,7 +210,7 @@ def load_metrics(sums, counts, acc_prev, regime, r):
     """Run r's metrics as the tuple :func:`_sample` takes."""
     return (sums[r, 0], sums[r, 1], sums[r, 2], sums[r, 3], float(counts[r, 0]),
             float(counts[r, 1]), float(counts[r, 2]), float(counts[r, 3]), float(counts[r, 4]),
-            acc_prev[r], float(regime[r]))
+            float(counts[r, 5]), sums[r, 4], acc_prev[r], float(regime[r]))
 
 
 @njit(cache=True)
@@ -199,15 +218,16 @@ def store_metrics(m, sums, counts, acc_prev, regime, r):
     """Write the tuple of :func:`_sample` back into run r's arrays."""
     for i in range(4):
         sums[r, i] = m[i]
-    for i in range(5):
+    for i in range(6):
         counts[r, i] = int(m[4 + i])
-    acc_prev[r] = m[9]
-    regime[r] = int(m[10])
+    sums[r, 4] = m[10]
+    acc_prev[r] = m[11]
+    regime[r] = int(m[12])
 
 
 @njit(cache=True)
 def metrics_from_history(hist, dt, cmin, cmax, first, start, stop, sums, counts, acc_prev,
-                         regime, w_lift):
+                         regime, w_lift, s_stop):
     """Stream samples start..stop-1 of one recorded run (rows: body acceleration,
     working space, tire load, damper command) into the metrics of run 0, as the
     kernel does while it integrates; `first` is the first measured sample."""
@@ -215,14 +235,14 @@ def metrics_from_history(hist, dt, cmin, cmax, first, start, stop, sums, counts,
     m = load_metrics(sums, counts, acc_prev, regime, 0)
     for k in range(start, stop):
         m = _sample(m, k > first, dt, hist[0, k], hist[1, k], hist[2, k], hist[3, k], cmin,
-                    cmax, ctol, w_lift)
+                    cmax, ctol, w_lift, s_stop)
     store_metrics(m, sums, counts, acc_prev, regime, 0)
 
 
 _ROWS = (TRAVEL, V, VS, VU, TIRE_LOAD)     # the measurement rows the kernel evaluates
 
 
-def table(pk, cp, S, w_lift):
+def table(pk, cp, S, w_lift, stops):
     """The specialized kernel's pattern and value table for P parameter sets x S seeds.
 
     The pattern is the union over the batch of A's nonzeros, the rows of b_r and b_u and
@@ -230,7 +250,8 @@ def table(pk, cp, S, w_lift):
     derivative of state NPOS (A's row, no row of its own) and f_rest = -ms z_s'' - u
     (eq. 1). Column r of the value table holds run r = p S + s.
 
-    `w_lift` (P,) is each set's static tyre load, N (inf: the tyre never leaves the road).
+    `w_lift` (P,) is each set's static tyre load, N (inf: the tyre never leaves the road);
+    `stops` (P, 2) each set's stroke (m, inf: no stops) and stop stiffness (N/m).
 
     Returns
     -------
@@ -249,7 +270,8 @@ def table(pk, cp, S, w_lift):
     pattern = kernelgen.layout(nzA, rB, rU, nzM, n, pk.npos)
     blocks = [pk.A[:, nzA[:, 0], nzA[:, 1]], pk.br[:, rB], pk.bu[:, rU],
               M[:, nzM[:, 0], nzM[:, 1]], pk.dr[:, [TIRE_LOAD]], pk.ms[:, None],
-              pk.du[:, [BODY_ACC]], pk.du[:, [F_REST]], cp, np.asarray(w_lift)[:, None]]
+              pk.du[:, [BODY_ACC]], pk.du[:, [F_REST]], cp, np.asarray(w_lift)[:, None],
+              np.asarray(stops, dtype=float).reshape(P, 2)]
     per_set = np.hstack([b.reshape(P, -1) for b in blocks])                 # (P, rows)
     v = np.ascontiguousarray(np.repeat(per_set, S, axis=0).T)
     return pattern, v, np.tile(np.arange(S, dtype=np.int64), P)
@@ -269,6 +291,9 @@ class Result:
         Changes between those three regimes per second.
     frac_liftoff : ndarray, (P, S)
         Fraction of samples with the wheel off the road (runs with ``tire_liftoff``).
+    frac_on_stops, beyond_stroke : ndarray, (P, S)
+        Fraction of samples beyond the stroke, and the largest travel beyond it, m (runs
+        with ``stops``).
     jerk_rms : ndarray, (P, S)
         RMS body jerk in m/s^3 (finite difference of the body acceleration).
     growth : ndarray, (P, S)
@@ -297,6 +322,8 @@ class Result:
     history: np.ndarray | None = None
     warnings: list = field(default_factory=list)
     frac_liftoff: np.ndarray | None = None
+    frac_on_stops: np.ndarray | None = None
+    beyond_stroke: np.ndarray | None = None
 
 
 def check_run(duration, dt, warmup):
@@ -313,7 +340,7 @@ def check_run(duration, dt, warmup):
 
 def simulate(structure, param_sets=None, law="pdd", seeds=(0,), duration=100.0, dt=1e-3,
              road=None, warmup=0.0, record_every=0, progress=False, road_paths=None,
-             vehicle=None, tire_liftoff=False, **options):
+             vehicle=None, tire_liftoff=False, stops=None, **options):
     """Simulate a strut on random roads, batched over parameter sets x seeds.
 
     Parameters
@@ -347,6 +374,10 @@ def simulate(structure, param_sets=None, law="pdd", seeds=(0,), duration=100.0, 
         The tyre can leave the road: it pushes, never pulls, so its dynamic load never
         exceeds the static load (ms + mu) g (:attr:`~isdref.quartercar.QuarterCar.static_tire_load`); the metrics count the time off
         the road. Default: the linear tyre of eq. 1.
+    stops : (float, float), optional
+        Bump stops: the stroke s in m (free travel abs(z_s - z_u) <= s) and the stops'
+        stiffness in N/m beyond it (:func:`stop_force`); the metrics count the time on the
+        stops and the deepest travel beyond the stroke. Default: none.
     **options
         Further :class:`~isdref.controllers.Controller` fields (v_tol, alpha,
         s1_loop, update, tau, f_max).
@@ -400,15 +431,17 @@ def simulate(structure, param_sets=None, law="pdd", seeds=(0,), duration=100.0, 
     else:
         streams = [RoadStream(road, dt, np.random.default_rng(s)) for s in seeds]
     w_lift = [car.static_tire_load if tire_liftoff else math.inf for car in cars]
-    pattern, v, seed = table(pk, cp, S, w_lift)
+    s_stop, k_stop = check_stops(stops)
+    pattern, v, seed = table(pk, cp, S, w_lift, [(s_stop, k_stop)] * P)
     run_chunk = kernelgen.kernel(pattern, ctrls[0].index, ctrls[0].tau > 0,
-                                 ctrls[0].f_max < math.inf, bool(tire_liftoff))
+                                 ctrls[0].f_max < math.inf, bool(tire_liftoff),
+                                 s_stop < math.inf)
     z0 = np.array([st.z for st in streams])
     # at rest on the road's first elevation, springs unstretched (padded states stay at 0)
     X = np.ascontiguousarray((np.repeat(pk.t, S, axis=0) * z0[seed][:, None]).T)
     c_last = np.array([c.c_fixed if c.law == "passive" else c.cmin for c in ctrls]).repeat(S)
     acc_prev, regime = np.zeros(R), np.zeros(R, dtype=np.int64)
-    sums, counts = np.zeros((R, 4)), np.zeros((R, 5), dtype=np.int64)
+    sums, counts = np.zeros((R, 5)), np.zeros((R, 6), dtype=np.int64)
     fail = np.full(R, -1, dtype=np.int64)
     n_rec = (n_steps + record_every - 1) // record_every if record_every > 0 else 0
     rec = np.full((R, 4, n_rec), np.nan) if n_rec else np.zeros((1, 4, 0))
@@ -439,6 +472,26 @@ def simulate(structure, param_sets=None, law="pdd", seeds=(0,), duration=100.0, 
         res.t = np.arange(n_rec) * record_every * dt
         res.history = rec.reshape(P, S, 4, n_rec)
     return res
+
+
+def check_stops(stops):
+    """(stroke m, stiffness N/m) of bump stops, checked; (inf, 0) for none.
+
+    Raises
+    ------
+    IsdrefError
+        A stroke or stiffness that is not a positive finite number.
+    """
+    if stops is None:
+        return math.inf, 0.0
+    try:
+        s, k = (float(v) for v in stops)
+    except (TypeError, ValueError):
+        raise IsdrefError(f"stops must be (stroke m, stiffness N/m), got {stops!r}") from None
+    if not (math.isfinite(s) and s > 0 and math.isfinite(k) and k > 0):
+        raise IsdrefError(f"the stops' stroke and stiffness must be positive finite numbers, "
+                          f"got {s!r} m and {k!r} N/m")
+    return s, k
 
 
 def measured_path(road, seeds, n_steps, dt):
@@ -556,15 +609,17 @@ def _result(sums, counts, first_half, P, S, N, n1, dt, seeds):
     J = np.sqrt(sums[:, :3] / N).reshape(P, S, 3)
     frac = (counts[:, :3] / N).reshape(P, S, 3)
     lifted = (counts[:, 4] / N).reshape(P, S)
+    on_stops, beyond = (counts[:, 5] / N).reshape(P, S), sums[:, 4].reshape(P, S)
     with np.errstate(divide="ignore", invalid="ignore"):
         growth = np.sqrt((sums[:, 0] - first_half) / (N - n1) / (first_half / n1))
     return Result(J, frac[..., 0], frac[..., 1], frac[..., 2],
                   (counts[:, 3] / ((N - 1) * dt)).reshape(P, S),
                   np.sqrt(sums[:, 3] / max(N - 1, 1)).reshape(P, S), growth.reshape(P, S),
-                  [], seeds, frac_liftoff=lifted)
+                  [], seeds, frac_liftoff=lifted, frac_on_stops=on_stops, beyond_stroke=beyond)
 
 
-def result_from_histories(histories, dt, cmin, cmax, seeds, warmup=0.0, w_lift=math.inf):
+def result_from_histories(histories, dt, cmin, cmax, seeds, warmup=0.0, w_lift=math.inf,
+                          s_stop=math.inf):
     """Metrics of recorded runs of one parameter set (the MuJoCo engine's output),
     computed by the same streaming code as the kernel.
 
@@ -574,20 +629,23 @@ def result_from_histories(histories, dt, cmin, cmax, seeds, warmup=0.0, w_lift=m
         Body acceleration, working space, tire load, damper command per seed.
     w_lift : float
         The static tyre load, N, of a tyre that can leave the road (inf: it cannot).
+    s_stop : float
+        The stroke, m, beyond which the bump stops act (inf: none).
     """
     S = len(histories)
-    sums, counts = np.zeros((S, 4)), np.zeros((S, 5), dtype=np.int64)
+    sums, counts = np.zeros((S, 5)), np.zeros((S, 6), dtype=np.int64)
     first = np.zeros(S)
     n = histories[0].shape[1]
     warm = int(round(warmup / dt))
     half = warm + (n - warm) // 2
     for i, h in enumerate(histories):
-        s, c = np.zeros((1, 4)), np.zeros((1, 5), dtype=np.int64)
+        s, c = np.zeros((1, 5)), np.zeros((1, 6), dtype=np.int64)
         acc_prev, regime = np.zeros(1), np.zeros(1, dtype=np.int64)
         metrics_from_history(h, dt, cmin, cmax, warm, warm, half, s, c, acc_prev, regime,
-                             w_lift)
+                             w_lift, s_stop)
         first[i] = s[0, 0]
-        metrics_from_history(h, dt, cmin, cmax, warm, half, n, s, c, acc_prev, regime, w_lift)
+        metrics_from_history(h, dt, cmin, cmax, warm, half, n, s, c, acc_prev, regime, w_lift,
+                             s_stop)
         sums[i], counts[i] = s[0], c[0]
     return _result(sums, counts, first, 1, S, n - warm, half - warm, dt, list(seeds))
 
@@ -625,7 +683,9 @@ def summarize(result, index=0):
         ``J1``, ``J2``, ``J3``: means over seeds (SI units); ``band``: 5-95 %
         percentiles of each over seeds; ``std``: their sample standard deviations;
         ``controller_stats``: means of the damper statistics; ``frac_liftoff``: mean
-        fraction of the time off the road; ``growth``: mean
+        fraction of the time off the road; ``frac_on_stops``: mean fraction of the time on
+        the bump stops; ``beyond_stroke``: deepest travel beyond the stroke over the
+        seeds, m; ``growth``: mean
         second-half / first-half RMS body acceleration; ``warnings``: the step
         size's accuracy warnings and a note when ``growth`` exceeds GROWTH_FLAG.
     """
@@ -645,6 +705,10 @@ def summarize(result, index=0):
     }
     out["frac_liftoff"] = (0.0 if result.frac_liftoff is None
                            else float(result.frac_liftoff[index].mean()))
+    out["frac_on_stops"] = (0.0 if result.frac_on_stops is None
+                            else float(result.frac_on_stops[index].mean()))
+    out["beyond_stroke"] = (0.0 if result.beyond_stroke is None
+                            else float(result.beyond_stroke[index].max()))
     out["growth"] = float(result.growth[index].mean())
     out["warnings"] = list(result.warnings)
     if guards.exceeds(out["growth"], GROWTH_FLAG):

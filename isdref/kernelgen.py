@@ -35,7 +35,7 @@ import numpy as np
 
 from isdref import controllers
 from isdref._jit import njit
-from isdref.engine import BLOW_UP, _sample, load_metrics, store_metrics
+from isdref.engine import BLOW_UP, _sample, load_metrics, stop_force, store_metrics
 
 _FAST = {fast}   # fast-math flags, in the source so that a change recompiles
 LAW = {law}                      # a compile-time constant: the other laws' branches fold away
@@ -66,7 +66,7 @@ def run_chunk(v, seed, lagged, per_step, z, dt, k0, warm, X, c_last, acc_prev, r
         cl = c_last[r]
 {load_c}
         met = load_metrics(sums, counts, acc_prev, regime, r)
-        cmin, cmax, w_lift = p[{i_cmin}], p[{i_cmax}], p[{i_wlift}]
+        cmin, cmax, w_lift, s_stop = p[{i_cmin}], p[{i_cmax}], p[{i_wlift}], p[{i_sstop}]
         ctol = 1e-9 * max(cmax, 1.0)                      # as engine.metrics_from_history
         for j in range(m):
             k = k0 + j
@@ -77,9 +77,9 @@ def run_chunk(v, seed, lagged, per_step, z, dt, k0, warm, X, c_last, acc_prev, r
             hold = per_step
             if k >= warm:
                 met = _sample(met, k > warm, dt, acc, trav, tire, {c_real}, cmin, cmax, ctol,
-                              w_lift)
+                              w_lift, s_stop)
             else:
-                met = met[:9] + (acc, met[10])
+                met = met[:11] + (acc, met[12])
             if rec_every > 0 and k % rec_every == 0:
                 i = k // rec_every
                 if i < rec.shape[2]:
@@ -103,10 +103,11 @@ def run_chunk(v, seed, lagged, per_step, z, dt, k0, warm, X, c_last, acc_prev, r
 '''
 
 
-def _source(key, pattern, law, lag=False, limit=False, liftoff=False):
+def _source(key, pattern, law, lag=False, limit=False, liftoff=False, stops=False):
     """The kernel's source for one pattern, law and damper (see :func:`kernel`): with
     `lag`, the realized coefficient is state x_n; with `limit`, the force saturates; with
-    `liftoff`, the tyre's dynamic load stops at its static load (it never pulls)."""
+    `liftoff`, the tyre's dynamic load stops at its static load (it never pulls); with
+    `stops`, bump stops act beyond the stroke as part of the passive strut."""
     from .engine import _FAST
     n_strut = pattern["n"]
     n = n_strut + bool(lag)
@@ -136,8 +137,11 @@ def _source(key, pattern, law, lag=False, limit=False, liftoff=False):
     else:                     # the ideal damper: today's arithmetic, bit for bit
         u_lagged = f"v[{o['du_rest']}, r] * c_last * vel"
         acc_meas = f"acc0 + v[{o['du_acc']}, r] * c_last * vel"
+    lines += [f"    acc0 = d{i_acc}"]
+    if stops:      # the stops' force, u-like, in the passive strut: acc0 and f0 include it
+        lines += [f"    fs = stop_force(trav, v[{o['stops']}, r], v[{o['stops'] + 1}, r])",
+                  f"    acc0 = acc0 + v[{o['du_acc']}, r] * fs"]
     lines += [
-        f"    acc0 = d{i_acc}",
         "    if hold:",
         "        c = c_hold",
         "    else:",
@@ -154,8 +158,11 @@ def _source(key, pattern, law, lag=False, limit=False, liftoff=False):
     ]
     if lag:
         lines.append(f"    d{n_strut} = (c - x{n_strut}) / v[{o['cp'] + TAU}, r]   # the damper's lag")
+    if stops:
+        lines.append("    u_all = u + fs")
     for i in pattern["rU"]:
-        lines.append(f"    d{i} += v[{o['bu'] + pattern['rU'].index(i)}, r] * u")
+        lines.append(f"    d{i} += v[{o['bu'] + pattern['rU'].index(i)}, r] * "
+                     + ("u_all" if stops else "u"))
     lines.append(f"    acc = acc0 + v[{o['du_acc']}, r] * u")
     lines.append("    return " + ", ".join(f"d{i}" for i in range(n)) + ", c, acc, trav, tire")
     ks = {s: ", ".join(f"{s}{i}" for i in range(n)) for s in ("a", "b", "e", "f")}
@@ -182,7 +189,7 @@ def _source(key, pattern, law, lag=False, limit=False, liftoff=False):
         load_c=f"        x{n_strut} = cl" if lag else "",
         c_real=f"x{n_strut}" if lag else "c", c_store=f"x{n_strut}" if lag else "cl",
         k1=ks["a"], k2=ks["b"], k3=ks["e"], k4=ks["f"], i_cmin=o["cp"] + CMIN,
-        i_cmax=o["cp"] + CMAX, i_wlift=o["w_lift"],
+        i_cmax=o["cp"] + CMAX, i_wlift=o["w_lift"], i_sstop=o["stops"],
         alive=" and ".join(f"abs(x{i}) <= BLOW_UP" for i in range(n_strut)), update=update,
         **step)
     head, rhs_and_rest = text.split("def _rhs(", 1)
@@ -209,13 +216,14 @@ def layout(A_nz, rB, rU, M_nz, n, i_acc):
     -------
     dict
         ``A``, ``rB``, ``rU``, ``M``, ``n``, ``i_acc`` and ``offsets`` (first row in the
-        value table of each block: A, br, bu, M, dtire, ms, du_acc, du_rest, cp, w_lift),
+        value table of each block: A, br, bu, M, dtire, ms, du_acc, du_rest, cp, w_lift,
+        stops),
         ``rows``.
     """
     offsets, k = {}, 0
     for name, size in (("A", len(A_nz)), ("br", len(rB)), ("bu", len(rU)), ("M", len(M_nz)),
                        ("dtire", 1), ("ms", 1), ("du_acc", 1), ("du_rest", 1), ("cp", N_SLOTS),
-                       ("w_lift", 1)):
+                       ("w_lift", 1), ("stops", 2)):
         offsets[name] = k
         k += size
     return {"A": [tuple(map(int, a)) for a in A_nz], "rB": [int(i) for i in rB],
@@ -227,19 +235,20 @@ _LOADED = {}
 _MAX_STATE_ARGS = 20     # states passed one by one to _rhs up to this many (6 + n < 30)
 
 
-def kernel(pattern, law, lag=False, limit=False, liftoff=False):
+def kernel(pattern, law, lag=False, limit=False, liftoff=False, stops=False):
     """The compiled ``run_chunk`` for a pattern, a damping law (an index into
     :data:`isdref.controllers.LAWS`), a damper with or without lag and force limit and a
-    tyre that can or cannot leave the road, generated, written and imported once."""
-    lag, limit, liftoff = bool(lag), bool(limit), bool(liftoff)
+    tyre that can or cannot leave the road, with or without bump stops, generated, written
+    and imported once."""
+    lag, limit, liftoff, stops = bool(lag), bool(limit), bool(liftoff), bool(stops)
     text = repr(({k: pattern[k] for k in ("A", "rB", "rU", "M", "n", "i_acc")}, int(law),
-                 pattern["n"] + lag > _MAX_STATE_ARGS, lag, limit, liftoff))
+                 pattern["n"] + lag > _MAX_STATE_ARGS, lag, limit, liftoff, stops))
     key = hashlib.sha256(text.encode()).hexdigest()[:16]
     if key not in _LOADED:
         folder = _jit.build_dir() / "kernels"
         folder.mkdir(exist_ok=True)
         path = folder / f"k_{key}.py"
-        source = _source(key, pattern, law, lag, limit, liftoff)
+        source = _source(key, pattern, law, lag, limit, liftoff, stops)
         if path.is_symlink() or not path.is_file() or path.read_text() != source:
             tmp = path.with_suffix(f".{os.getpid()}.tmp")
             tmp.write_text(source)

@@ -310,7 +310,7 @@ def flywheel_mass(p, n_on_chassis, n_on_wheel):
 
 
 def generate(structure, values=None, r=PINION_RADIUS, dt=TIMESTEP, vehicle=None, tau=0.0,
-             f_max=math.inf, tire_max=math.inf):
+             f_max=math.inf, tire_max=math.inf, stops=None):
     """The MJCF text of a strut on the quarter car.
 
     Parameters
@@ -332,6 +332,9 @@ def generate(structure, values=None, r=PINION_RADIUS, dt=TIMESTEP, vehicle=None,
     tire_max : float
         The largest dynamic tyre load, N: the static load of a tyre that can leave the
         road (``forcerange`` of the tyre; inf: the linear tyre).
+    stops : (float, float), optional
+        Bump stops: stroke (m) and stiffness (N/m), a deadband tendon spring on the travel
+        (``springlength="-s s"``: no force within the stroke). Default: none.
 
     Returns
     -------
@@ -382,6 +385,11 @@ def generate(structure, values=None, r=PINION_RADIUS, dt=TIMESTEP, vehicle=None,
         for joint, a in zip(lay.joints[1:], coef[1:]):
             if a != 0.0:
                 ET.SubElement(t, "joint", joint=joint, coef=_fmt(a))
+    if stops is not None:            # bump stops: a spring only beyond the stroke
+        s, k = stops
+        t = ET.SubElement(tendon, "fixed", name="bump_stops", stiffness=_fmt(k),
+                          springlength=f"{_fmt(-s)} {_fmt(s)}")
+        ET.SubElement(t, "joint", joint="travel", coef="1")
     act = ET.SubElement(root, "actuator")
     kt = p["kt"]
     # force = gain * ctrl + bias = -Kt z_r - Kt (-z_u) = Kt (z_u - z_r); joint force = -that
@@ -463,14 +471,14 @@ _REFS = ("name", "joint", "tendon", "actuator", "site", "body", "joint1", "joint
 
 
 def generate_batch(structure, value_sets, dt=TIMESTEP, vehicle=None, tau=0.0, f_max=math.inf,
-                   tire_liftoff=False):
+                   tire_liftoff=False, stops=None):
     """N independent quarter cars (parameter sets of one strut) in one MJCF model.
 
     Car i is the model :func:`generate` writes for its values, every name suffixed
     ``_i`` (``zu_0``, ``tire_0``, ``body_acc_0`` ...), its wheel placed 1.5 i m along x;
     there are no contacts and no gravity, so the cars do not interact. `tau` and `f_max`
     are every controlled damper's lag and force limit, `tire_liftoff` lets every tyre leave
-    the road at its static load (:func:`generate`).
+    the road at its static load, `stops` gives every car bump stops (:func:`generate`).
 
     Returns
     -------
@@ -489,7 +497,7 @@ def generate_batch(structure, value_sets, dt=TIMESTEP, vehicle=None, tau=0.0, f_
     for i, lay in enumerate(lays):
         w = lay.car.static_tire_load if tire_liftoff else math.inf
         car = ET.fromstring(generate(lay.car.layout, lay.car.params, dt=dt, tau=tau,
-                                     f_max=f_max, tire_max=w).split("-->", 1)[1])
+                                     f_max=f_max, tire_max=w, stops=stops).split("-->", 1)[1])
         for el in car.iter():
             for attr in _REFS:
                 if attr in el.attrib and not (el.tag == "geom" and attr == "name"

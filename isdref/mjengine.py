@@ -75,11 +75,11 @@ def compile_model(text):
 
 
 def load(structure, values=None, dt=mjcf.TIMESTEP, vehicle=None, damper=None,
-         tire_liftoff=False):
+         tire_liftoff=False, stops=None):
     """Compile the MJCF of a strut (generated for `values` and step `dt`) into an MjModel;
     `damper`, a :class:`~isdref.controllers.Controller`, gives the controlled damper's lag
     and force limit (default: the ideal damper); `tire_liftoff` lets the tyre leave the
-    road at its static load.
+    road at its static load; `stops` = (stroke m, stiffness N/m) adds bump stops.
 
     Returns
     -------
@@ -90,24 +90,26 @@ def load(structure, values=None, dt=mjcf.TIMESTEP, vehicle=None, damper=None,
     damper = damper or controllers.Controller()
     w = lay.car.static_tire_load if tire_liftoff else math.inf
     return compile_model(mjcf.generate(lay.car.layout, lay.car.params, dt=dt, tau=damper.tau,
-                                       f_max=damper.f_max, tire_max=w)), lay
+                                       f_max=damper.f_max, tire_max=w,
+                                       stops=stops)), lay
 
 
 # the control context: one float64 array (so the compiled callback takes few arguments), a
 # header of named slots, then named blocks, each starting where its header slot says
 # (the last block, X, is the callback's scratch space for the state: no allocation per call)
-(_N, _NJ, _LAW, _LAGGED, _PER_STEP, _DT, _C_LAST, _STAGE, _C1, _STEP, _LAG, _W_LIFT, _O_CP,
- _O_CM, _O_DR, _O_DU, _O_S, _O_X, _O_END) = range(19)
-_HEADER = 19
+(_N, _NJ, _LAW, _LAGGED, _PER_STEP, _DT, _C_LAST, _STAGE, _C1, _STEP, _LAG, _W_LIFT, _S_STOP,
+ _K_STOP, _O_CP, _O_CM, _O_DR, _O_DU, _O_S, _O_X, _O_END) = range(21)
+_HEADER = 21
 
 
-def _context(lay, ctrl, dt, w_lift):
+def _context(lay, ctrl, dt, w_lift, stops):
     pk = engine.pack([lay.car])
     n, nj2 = lay.to_state.shape
     head = np.zeros(_HEADER)
     head[_N], head[_NJ], head[_LAW] = n, nj2 // 2, ctrl.index
     head[_LAGGED], head[_PER_STEP] = ctrl.s1_loop == "lagged", ctrl.update == "step"
     head[_DT], head[_LAG], head[_W_LIFT] = dt, ctrl.tau > 0, w_lift
+    head[_S_STOP], head[_K_STOP] = engine.check_stops(stops)
     head[_C_LAST] = head[_C1] = initial_coefficient(ctrl)
     blocks = [ctrl.as_array(), pk.Cm, pk.dr, pk.du, lay.to_state, np.zeros(n)]
     start = _HEADER
@@ -170,7 +172,8 @@ def _control(ctx, z, c_rec, qpos, qvel, t, ctrl, act, q0, u0, a0):
             for j in range(nj):
                 x[i] += S[i, j] * qpos[q0 + j] + S[i, nj + j] * qvel[q0 + j]
         c = engine.damping_command(Cm, dr, du, x, zr, c_was, int(ctx[_LAW]), cp,
-                                   ctx[_LAGGED] != 0.0, ctx[_W_LIFT])
+                                   ctx[_LAGGED] != 0.0, ctx[_W_LIFT], ctx[_S_STOP],
+                                   ctx[_K_STOP])
     if stage == 0:
         ctx[_C1] = c
         step = int(ctx[_STEP])
@@ -196,9 +199,9 @@ class _Controls:
     roads and records, run by the Python route (``__call__``) or pointed at for the
     native route (:meth:`userdata`)."""
 
-    def __init__(self, lays, ctrls, z, dt, liftoff=False):
+    def __init__(self, lays, ctrls, z, dt, liftoff=False, stops=None):
         self.ctxs = np.array([_context(lay, ctrl, dt, lay.car.static_tire_load if liftoff
-                                       else math.inf) for lay, ctrl in zip(lays, ctrls)])
+                                       else math.inf, stops) for lay, ctrl in zip(lays, ctrls)])
         self.z = np.ascontiguousarray(np.atleast_2d(z), dtype=float)
         self.c_rec = np.zeros((len(lays), self.z.shape[1] - 1))
         self.nj = len(lays[0].joints)
@@ -361,7 +364,7 @@ def control_callback(callback):
 
 
 def simulate_path(structure, z, dt, law="passive", values=None, vehicle=None, native=None,
-                  tire_liftoff=False, **options):
+                  tire_liftoff=False, stops=None, **options):
     """Run one MuJoCo simulation on a given road path.
 
     Parameters
@@ -382,6 +385,8 @@ def simulate_path(structure, z, dt, law="passive", values=None, vehicle=None, na
         runs the Python one (same numbers, bit for bit).
     tire_liftoff : bool
         The tyre can leave the road (see :func:`isdref.engine.simulate`).
+    stops : (float, float), optional
+        Bump stops: stroke (m) and stiffness (N/m) (see :func:`isdref.engine.simulate`).
     **options
         Further controller fields (v_tol, alpha, s1_loop, update, tau, f_max).
 
@@ -393,18 +398,20 @@ def simulate_path(structure, z, dt, law="passive", values=None, vehicle=None, na
     """
     ctrl = controllers.for_car(law, mjcf.layout(structure, values, dt=dt, vehicle=vehicle).car,
                                **options)
-    model, lay = load(structure, values, dt, vehicle, ctrl, tire_liftoff)
+    stops = engine.check_stops(stops) if stops is not None else None
+    model, lay = load(structure, values, dt, vehicle, ctrl, tire_liftoff, stops)
     return _run(model, [lay], [ctrl], np.asarray(z, dtype=float)[None, None], dt, native,
-                liftoff=tire_liftoff)[0, 0]
+                liftoff=tire_liftoff, stops=stops)[0, 0]
 
 
-def _run(model, lays, ctrls, z, dt, native, threads=1, sensors=(SENSORS,), liftoff=False):
+def _run(model, lays, ctrls, z, dt, native, threads=1, sensors=(SENSORS,), liftoff=False,
+         stops=None):
     """Every rollout of N cars on its roads: z (R, N, n + 1) -> (R, N, 4, n). Car i's
     joints start at qpos[i nj], its actuators (tire, damper) at ctrl[2 i], its sensors
     are named sensors[i]."""
     R, N, n = z.shape[0], z.shape[1], z.shape[2] - 1
     nj = len(lays[0].joints)
-    controls = [_Controls(lays, ctrls, z[r], dt, liftoff) for r in range(R)]
+    controls = [_Controls(lays, ctrls, z[r], dt, liftoff, stops) for r in range(R)]
     datas = [mujoco.MjData(model) for _ in range(max(1, min(threads, R)))]
     data, spec = datas[0], mujoco.mjtState.mjSTATE_FULLPHYSICS
     states = np.empty((R, mujoco.mj_stateSize(model, spec)))
@@ -445,15 +452,18 @@ class BatchModel:
         Every controlled damper's lag (s) and force limit (N); default: the ideal damper.
     tire_liftoff : bool
         Every tyre can leave the road (see :func:`isdref.engine.simulate`).
+    stops : (float, float), optional
+        Every car's bump stops, stroke (m) and stiffness (N/m).
     """
 
     def __init__(self, structure, value_sets, dt=1e-3, vehicle=None, tau=0.0, f_max=math.inf,
-                 tire_liftoff=False):
+                 tire_liftoff=False, stops=None):
         damper = controllers.Controller(tau=tau, f_max=f_max)          # checks both
+        stops = engine.check_stops(stops) if stops is not None else None
         text, self.layouts = mjcf.generate_batch(structure, value_sets, dt=dt, vehicle=vehicle,
                                                  tau=damper.tau, f_max=damper.f_max,
-                                                 tire_liftoff=tire_liftoff)
-        self.liftoff = bool(tire_liftoff)
+                                                 tire_liftoff=tire_liftoff, stops=stops)
+        self.liftoff, self.stops = bool(tire_liftoff), stops
         self.model = compile_model(text)
         self.dt, self.tau, self.f_max = dt, damper.tau, damper.f_max
 
@@ -491,7 +501,7 @@ class BatchModel:
         ctrls = [controllers.for_car(law, lay.car, **options) for lay in self.layouts]
         sensors = [[f"{s}_{i}" for s in SENSORS] for i in range(len(self.layouts))]
         out = _run(self.model, self.layouts, ctrls, z if z.ndim == 3 else z[None], self.dt,
-                   native, threads, sensors, self.liftoff)
+                   native, threads, sensors, self.liftoff, self.stops)
         return out if z.ndim == 3 else out[0]
 
 
@@ -556,7 +566,7 @@ def linearize_model(model, c, eps=1e-6):
 
 
 def simulate(structure, values=None, law="passive", seeds=(0,), duration=100.0, dt=1e-3,
-             road=None, warmup=0.0, vehicle=None, tire_liftoff=False, **options):
+             road=None, warmup=0.0, vehicle=None, tire_liftoff=False, stops=None, **options):
     """The fast engine's :func:`~isdref.engine.simulate` for one parameter set, run
     in MuJoCo: same roads (seeds), same law, same metrics code.
 
@@ -577,9 +587,10 @@ def simulate(structure, values=None, law="passive", seeds=(0,), duration=100.0, 
         z = measured[0] if measured is not None else \
             RoadStream(road, dt, np.random.default_rng(int(seed))).take(n_steps, include_start=True)
         hist.append(simulate_path(car.layout, z, dt, law, car.params, vehicle=vehicle,
-                                  tire_liftoff=tire_liftoff, **options))
+                                  tire_liftoff=tire_liftoff, stops=stops, **options))
     res = engine.result_from_histories(hist, dt, ctrl.cmin, ctrl.cmax, seeds, warmup,
-                                       car.static_tire_load if tire_liftoff else math.inf)
+                                       car.static_tire_load if tire_liftoff else math.inf,
+                                       engine.check_stops(stops)[0])
     engine.check_result(res, road if measured is None else None)
     res.warnings = warnings
     return res

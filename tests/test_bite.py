@@ -72,7 +72,8 @@ def test_pdd_in_range_makes_the_damper_power_zero_for_s1():
     for _ in range(200):
         x = rng.standard_normal(car.n_states) * np.r_[0.01, 0.01, 0.3, 0.3]
         zr = 0.005 * rng.standard_normal()
-        c = engine.damping_command(pk.Cm, pk.dr, pk.du, x, zr, 0.0, 1, cp, False, np.inf)
+        c = engine.damping_command(pk.Cm, pk.dr, pk.du, x, zr, 0.0, 1, cp, False, np.inf,
+                                   np.inf, 0.0)
         if not (ctrl.cmin < c < ctrl.cmax):
             continue
         Cm, Dm = car.measure()

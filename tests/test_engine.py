@@ -214,7 +214,8 @@ def _hand_result(J, growth, warnings=()):
     return engine.Result(np.asarray(J, dtype=float)[None], 0.1 * ramp, 0.2 * ramp,
                          0.3 * ramp, 4.0 * ramp, 5.0 * ramp, np.asarray(growth)[None],
                          [], list(range(S)), warnings=list(warnings),
-                         frac_liftoff=0.6 * ramp)
+                         frac_liftoff=0.6 * ramp, frac_on_stops=0.2 * ramp,
+                         beyond_stroke=0.01 * ramp)
 
 
 def test_summarize_two_runs_by_hand():
@@ -224,8 +225,10 @@ def test_summarize_two_runs_by_hand():
     res = _hand_result([[1.0, 0.01, 100.0], [3.0, 0.03, 300.0]], [1.5, 1.5], ["step note"])
     out = engine.summarize(res)
     assert set(out) == {"J1", "J2", "J3", "band", "std", "controller_stats", "growth",
-                        "warnings", "frac_liftoff"}
+                        "warnings", "frac_liftoff", "frac_on_stops", "beyond_stroke"}
     assert out["frac_liftoff"] == pytest.approx(0.9, rel=1e-12)
+    assert out["frac_on_stops"] == pytest.approx(0.3, rel=1e-12)
+    assert out["beyond_stroke"] == pytest.approx(0.02, rel=1e-12)     # the deeper seed
     # means, percentiles and std of two values: exact but for rounding, 1e-12 relative
     for key, (a, b) in {"J1": (1.0, 3.0), "J2": (0.01, 0.03), "J3": (100.0, 300.0)}.items():
         assert out[key] == pytest.approx((a + b) / 2, rel=1e-12)

@@ -1,10 +1,13 @@
-"""A tyre that can leave the road: it pushes, never pulls, so its dynamic load stops at the
-static load (ms + mu) g. In the fast engine's generated kernel and in MuJoCo's tyre actuator
-(``forcerange``), checked against each other and against free fall."""
+"""Where the wheel meets its limits: a tyre that can leave the road (it pushes, never pulls,
+so its dynamic load stops at the static load (ms + mu) g) and bump stops (a spring beyond the
+stroke). In the fast engine's generated kernel and natively in MuJoCo (the tyre actuator's
+``forcerange``, a deadband tendon spring), checked against each other, against free fall and
+against eq. 1 with the stop force."""
 import numpy as np
 import pytest
 
 from isdref import engine, mjengine, quartercar
+from isdref.errors import IsdrefError
 from isdref.road import Road
 from test_cli import run
 
@@ -70,3 +73,59 @@ def test_the_command_line_reports_the_time_off_the_road():
     assert out.returncode == 0, out.stderr
     assert "off the road" in out.stdout and "3579.4 N, its static load" in out.stdout
     assert "off the road" not in run("simulate", "S4", "--duration", "2").stdout
+
+
+STOPS = [("S0", "passive", "D", (0.03, 2e5)), ("S4", "pdd", "D", (0.03, 2e5)),
+         ("S1", "add", "E", (0.04, 5e5)), ("S4", "skyhook", "C", (0.02, 1e5))]
+
+
+@pytest.mark.parametrize("structure, law, grade, stops", STOPS)
+def test_both_engines_hit_the_stops_alike(structure, law, grade, stops):
+    road = Road(grade=grade)
+    fast = engine.simulate(structure, law=law, duration=3.0, road=road, stops=stops)
+    mj = mjengine.simulate(structure, law=law, duration=3.0, road=road, stops=stops)
+    assert fast.frac_on_stops[0, 0] > 0.05
+    # RK4 in both; MuJoCo's deadband tendon spring against the kernel's: measured <= 2e-12
+    np.testing.assert_allclose(mj.J, fast.J, rtol=1e-9)
+    np.testing.assert_allclose(mj.beyond_stroke, fast.beyond_stroke, rtol=1e-9)
+    assert abs(mj.frac_on_stops[0, 0] - fast.frac_on_stops[0, 0]) <= 1 / 3000
+
+
+def test_stops_never_reached_change_nothing():
+    road = Road(grade="A")
+    free = engine.simulate("S4", law="pdd", duration=3.0, road=road)
+    stops = engine.simulate("S4", law="pdd", duration=3.0, road=road, stops=(0.1, 1e5))
+    assert np.array_equal(free.J, stops.J) and stops.frac_on_stops[0, 0] == 0
+
+
+def test_the_stop_force_enters_eq_1():
+    # S0 passive: ms z_s'' + k1 x + c x' + f_stop(x) = 0 at every sample (x the travel)
+    dt, s, k = 1e-3, 0.03, 2e5
+    res = engine.simulate("S0", law="passive", duration=3.0, road=Road(grade="D"),
+                          stops=(s, k), record_every=1)
+    p = quartercar.build("S0").params
+    acc, x = res.history[0, 0, 0], res.history[0, 0, 1]
+    xd = (x[2:] - x[:-2]) / (2 * dt)
+    xm = x[1:-1]
+    force = p["ms"] * acc[1:-1] + p["k1"] * xm + p["c"] * xd
+    stop = k * (xm - np.clip(xm, -s, s))
+    scale = np.abs(p["ms"] * acc).max()
+    assert np.mean(np.abs(xm) > s) > 0.1
+    # central differences of the recorded travel: O(dt^2), largest where a stop engages
+    # (measured 5e-4); without the stop force the residual is 0.8
+    assert np.max(np.abs(force + stop)) / scale < 2e-3
+    assert np.max(np.abs(force)) / scale > 0.5
+    assert res.beyond_stroke[0, 0] == pytest.approx(np.max(np.abs(x)) - s, rel=1e-12)
+
+
+@pytest.mark.parametrize("bad", [(0.0, 1e5), (0.05, -1.0), (np.nan, 1e5), (0.05,), "x"])
+def test_bad_stops_are_refused(bad):
+    with pytest.raises(IsdrefError):
+        engine.simulate("S0", law="passive", duration=0.5, stops=bad)
+
+
+def test_the_command_line_reports_the_stops():
+    out = run("simulate", "S4", "--duration", "3", "--grade", "D", "--stops", "0.03:2e5")
+    assert out.returncode == 0, out.stderr
+    assert "bump stops (stroke 0.03 m, 200000 N/m): on them" in out.stdout
+    assert run("simulate", "S4", "--duration", "2", "--stops", "0.03").returncode == 2

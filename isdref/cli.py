@@ -112,6 +112,20 @@ def _add_road_args(p):
     p.add_argument("--speed", type=_positive, default=20.0, help="vehicle speed in m/s (20)")
 
 
+def _add_profile_args(p):
+    p.add_argument("--road-file", metavar="CSV",
+                   help="drive a measured profile (distance_m, then one or two tracks' "
+                        "elevations; see 'isdref road classify') at --speed instead of a "
+                        "random road")
+    p.add_argument("--track", default="0", metavar="NAME|INDEX",
+                   help="--road-file: the track under a quarter or half car (0, the first; a "
+                        "full car takes a two-track profile's both tracks)")
+    p.add_argument("--road-start", type=_finite_nonneg, metavar="M",
+                   help="--road-file: distance into the profile where the front wheels start, "
+                        "m (0; a half or full car: its wheelbase and a step, so that the rear "
+                        "wheels are on the profile too)")
+
+
 def _add_model_args(p):
     _add_layout_args(p)
     _add_road_args(p)
@@ -139,8 +153,11 @@ def _road(args):
     if args.seeds is not None:
         raise IsdrefError("--road-file is one road path: --seeds does not apply")
     track = int(args.track) if args.track.isdigit() else args.track
+    start = args.road_start
+    if start is None:                 # the rear wheels of a half or full car need road too
+        start = float(getattr(args, "rear_start", 0.0))
     return roadprofile.MeasuredRoad(roadprofile.read_profile(args.road_file), args.speed, track,
-                                    args.road_start)
+                                    start)
 
 
 def _vehicle(args):
@@ -391,8 +408,14 @@ def _cmd_vehicle(args):
     model = vehicle.build(v)
     law = args.controller or ("pdd" if all(c.layout.law == "pdd" for c in v.corners)
                               else "passive")
+    _, pre = vehicle.delay_samples(v, args.speed, args.dt)
+    args.rear_start = args.speed * pre * args.dt            # the profile the rear wheels need
     road = _road(args)
-    vehiclelinear.check_road(road)
+    measured = args.road_file is not None
+    if measured and args.bump is not None:
+        raise IsdrefError("--bump and --road-file are two roads: give one")
+    if not measured:
+        vehiclelinear.check_road(road)
     seeds = list(range(args.seeds)) if args.seeds is not None else [args.seed]
     options = {"update": args.update, "s1_loop": args.s1_loop}
     t0 = time.monotonic()
@@ -402,14 +425,17 @@ def _cmd_vehicle(args):
         res = vehiclesim.evaluate(model, law, road, seeds, args.duration, args.warmup, args.dt,
                                   args.tracks, args.engine, **options)
     c = model.fixed_dampers()
-    linear = vehiclelinear.rms(model, c, road, args.tracks)
+    linear = None if measured else vehiclelinear.rms(model, c, road, args.tracks)
     out = {"vehicle": v.name, "kind": v.kind,
            "struts": {k.name: k.layout.expression for k in v.corners},
            "parameters": v.parameters(),
            "controller": law, "engine": args.engine, "road": road.to_dict(),
-           "tracks": args.tracks, "input": "bump" if args.bump is not None else "random",
+           "tracks": args.tracks,
+           "input": "bump" if args.bump is not None else "measured" if measured else "random",
            "duration": args.duration, "warmup": args.warmup, "dt": args.dt, **res,
-           "linear_fixed_dampers": {"dampers": c.tolist(), "rms": linear},
+           "linear_fixed_dampers": {"dampers": c.tolist(), "rms": linear,
+                                    **({"rms_reason": "no linear reference of a measured road"}
+                                       if measured else {})},
            "seconds": time.monotonic() - t0}
     if args.json:
         print(strictjson.dumps(out))
@@ -450,9 +476,9 @@ def _vehicle_bump(model, law, road, args, options):
 
 
 def _print_vehicle(out):
+    tracks = "" if out["road"]["kind"] == "profile" else f"{out['tracks']} tracks, "
     print(f"{out['vehicle']} ({out['kind']} car), {out['controller']} at every corner "
-          f"({out['engine']} engine); {out['tracks']} tracks, {out['road']['kind']} road, Gq "
-          f"{out['road']['gq']:.3g} m^3 at {out['road']['speed']:g} m/s; "
+          f"({out['engine']} engine); {tracks}{_road_line(out['road'])}; "
           f"{len(out['seeds'])} seed(s) x {out['duration']:g} s, first {out['warmup']:g} s "
           "left out")
     p = out["parameters"]
@@ -479,6 +505,9 @@ def _print_vehicle(out):
     for k, d in out["iso2631"].items():
         w = "W_k" if k == "seat_wk" else "W_e"
         print(f"  ISO 2631 {k:10s} ({w}) weighted RMS {val(d['rms'])}, VDV {val(d['vdv'])}")
+    if lin is None:
+        print(f"  linear reference: none ({out['linear_fixed_dampers']['rms_reason']})")
+        return
     print("  linear reference, dampers fixed at " + ", ".join(
         f"{x:g}" for x in out["linear_fixed_dampers"]["dampers"]) + " N s/m: seat W_k "
           f"{lin['seat_wk']:.5g} m/s^2, " + ", ".join(
@@ -739,14 +768,7 @@ def make_parser():
     p.add_argument("--tire-liftoff", action="store_true",
                    help="the tyre can leave the road: it never pulls, so its dynamic load "
                         "stops at the static load (ms + mu) g (default: the linear tyre)")
-    p.add_argument("--road-file", metavar="CSV",
-                   help="drive a measured profile (distance_m, then one or two tracks' "
-                        "elevations; see 'isdref road classify') at --speed instead of a "
-                        "random road")
-    p.add_argument("--track", default="0", metavar="NAME|INDEX",
-                   help="--road-file: the track under the wheel (0, the first)")
-    p.add_argument("--road-start", type=_finite_nonneg, default=0.0, metavar="M",
-                   help="--road-file: distance into the profile where the run starts, m (0)")
+    _add_profile_args(p)
     p.set_defaults(func=_cmd_simulate)
     p = sub.add_parser("nonlinear", help="where the linear reference stops holding: the "
                        "damper's lag (lag) and the tyre's lift-off (liftoff) against the ideal")
@@ -809,6 +831,7 @@ def make_parser():
                         "both tracks 1 s into the run (negative: a pothole)")
     p.add_argument("--bump-length", type=_positive, default=5.0, metavar="L",
                    help="the bump's length in m (5)")
+    _add_profile_args(p)
     p.add_argument("--engine", choices=("fast", "mujoco"), default="fast",
                    help="the compiled RK4 path or MuJoCo with the control callback (fast)")
     p.add_argument("--s1-loop", choices=controllers.S1_LOOP, default="exact",

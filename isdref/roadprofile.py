@@ -118,7 +118,7 @@ class Profile:
                               f"{start!r}")
         row = self.track_index(track)
         x = self.distance[0] + start + speed * dt * np.arange(n_steps + 1)
-        if not x[-1] <= self.distance[-1] * (1 + 1e-12):
+        if not x[-1] <= self.distance[-1] + 1e-12 * self.length:       # round-off of u dt k
             raise IsdrefError(f"the run needs {speed * dt * n_steps:g} m of road at {speed:g} m/s "
                               f"but {self.source} has {self.length - start:g} m after its start "
                               f"({self.duration(speed, start):.4g} s): shorten the run or lower "

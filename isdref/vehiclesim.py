@@ -36,6 +36,7 @@ from . import controllers, guards, iso2631, mjengine, vehiclelinear, vehiclemjcf
 from .controllers import ALPHA, C_FIXED, CMAX, CMIN, N_SLOTS, V_TOL
 from .quartercar import BODY_ACC, F_REST, N_ROWS, TRAVEL, V, VS, VU
 from .errors import IsdrefError, NumericalError
+from .roadprofile import MeasuredRoad
 from .vehicle import TRACKS, VehicleModel, build, bump, delay_samples, track_paths
 from .vehiclelinear import weighted_outputs
 
@@ -135,7 +136,10 @@ def check_step(model, ctrls, dt):
 def road_paths(model, rd, n_steps, dt, seed, tracks="correlated", kind="random",
                **bump_options):
     """The track paths of a run: a random road (:func:`isdref.vehicle.track_paths`,
-    ``numpy.random.default_rng(seed)``) or a bump (:func:`isdref.vehicle.bump`).
+    ``numpy.random.default_rng(seed)``), a bump (:func:`isdref.vehicle.bump`) or a measured
+    road (:class:`~isdref.roadprofile.MeasuredRoad`: a full car takes the profile's two
+    tracks, or its one track under both sides; the rear wheels see the profile a
+    wheelbase behind the front ones, so the run starts at least that far in).
 
     Returns
     -------
@@ -143,9 +147,15 @@ def road_paths(model, rd, n_steps, dt, seed, tracks="correlated", kind="random",
         Samples at t = (k - pre) dt.
     """
     v = model.vehicle
+    n_tracks = 2 if v.kind == "full" else 1
+    if isinstance(rd, MeasuredRoad):
+        _, pre = delay_samples(v, rd.speed, dt)
+        names = rd.profile.tracks
+        rows = [names[i] for i in range(2)] if n_tracks == 2 and len(names) == 2 else \
+            [rd.track] * n_tracks
+        return np.array([rd.path(n_steps + pre, dt, t, before=pre * dt) for t in rows])
     vehiclelinear.check_road(rd)
     _, pre = delay_samples(v, rd.speed, dt)
-    n_tracks = 2 if v.kind == "full" else 1
     if kind == "bump":
         return bump(n_steps, dt, rd.speed, n_tracks, pre, **bump_options)
     if kind != "random":
@@ -558,8 +568,9 @@ def evaluate(model, law="passive", road=None, seeds=(0,), duration=100.0, warmup
     ----------
     model : vehicle.VehicleModel, Vehicle or str
     law : str
-    road : road.Road, optional
-        The filtered road of eq. 14 (default grade C at 20 m/s).
+    road : road.Road or roadprofile.MeasuredRoad, optional
+        The filtered road of eq. 14 (default grade C at 20 m/s), or a measured profile (one
+        seed).
     seeds : sequence of int
     duration, warmup, dt : float
         s; the first `warmup` seconds are left out of every metric.
@@ -585,6 +596,9 @@ def evaluate(model, law="passive", road=None, seeds=(0,), duration=100.0, warmup
     if engine not in ("fast", "mujoco"):
         raise IsdrefError(f"unknown engine {engine!r}; choose fast or mujoco")
     model = model if isinstance(model, VehicleModel) else build(model)
+    if isinstance(road, MeasuredRoad) and len(seeds) != 1:
+        raise IsdrefError(f"a measured road is one path: give one seed (it only labels the "
+                          f"run), not {len(seeds)}")
     su = setup(model, law, road.speed, dt, **options)
     runner = MujocoVehicle(su).run if engine == "mujoco" else (lambda p: simulate(su, p))
     n_steps = int(round(duration / dt))

@@ -130,6 +130,13 @@ def test_a_measured_road_is_the_profile_at_the_speed():
         road.path(20000, 1e-3)
     with pytest.raises(IsdrefError, match="no track"):
         rp.MeasuredRoad(p, track="left")
+    x = np.arange(-50.0, 50.0, 0.25)              # distances may start below zero
+    shifted = rp._profile(np.stack([x, np.sin(x)]), ("z",), "shifted", "")
+    far = rp.MeasuredRoad(shifted, speed=10.0).path(9000, 1e-3)
+    # linear interpolation between points 0.25 m apart errs by at most h^2 / 8 max|sin''|
+    assert np.allclose(far, np.sin(-50.0 + 1e-2 * np.arange(9001)), rtol=0, atol=0.25**2 / 8)
+    with pytest.raises(IsdrefError, match="needs 100 m"):
+        rp.MeasuredRoad(shifted, speed=10.0).path(10000, 1e-3)
 
 
 def test_both_engines_drive_a_measured_road_alike():
@@ -163,3 +170,36 @@ def test_the_command_line_classifies_makes_and_drives_profiles(tmp_path):
     for bad in (("--grade", "B"), ("--seeds", "2"), ("--duration", "60"), ("--track", "9")):
         res = run("simulate", "S4", "--road-file", str(EXAMPLE), "--duration", "5", *bad)
         assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1, bad
+
+
+def test_the_vehicles_drive_a_measured_road_in_both_engines(tmp_path):
+    from isdref import vehiclesim
+    two = tmp_path / "two.csv"
+    p = rp.synthesize_profile(GRADES["C"], 200.0, 0.1, 4)
+    q = rp.synthesize_profile(GRADES["C"], 200.0, 0.1, 5)
+    two.write_text("distance_m,left_m,right_m\n" + "\n".join(
+        f"{x:.3f},{a:.7f},{b:.7f}" for x, a, b in zip(p.distance, p.elevation[0], q.elevation[0])))
+    road = rp.MeasuredRoad(rp.read_profile(two), speed=20.0, start=3.0)
+    fast = vehiclesim.evaluate("wang2024_full", "pdd", road, duration=3.0, warmup=0.5)
+    mj = vehiclesim.evaluate("wang2024_full", "pdd", road, duration=3.0, warmup=0.5,
+                             engine="mujoco")
+    for c in fast["corners"]:
+        for k in ("J1", "J2", "J3"):      # the vehicles' cross-engine threshold: round-off
+            assert mj["corners"][c][k]["mean"] == pytest.approx(fast["corners"][c][k]["mean"],
+                                                                rel=1e-8)
+    assert fast["body"]["roll_acc"]["mean"] > 0.05          # two tracks: the body rolls
+    one = rp.MeasuredRoad(rp.read_profile(str(EXAMPLE)), speed=20.0, start=3.0)
+    level = vehiclesim.evaluate("wang2024_full", "pdd", one, duration=3.0, warmup=0.5)
+    assert level["body"]["roll_acc"]["mean"] < 1e-12         # one track under both sides
+    with pytest.raises(IsdrefError, match="rear wheels need"):
+        vehiclesim.evaluate("wang2024_half", "pdd", rp.MeasuredRoad(road.profile, 20.0),
+                            duration=1.0, warmup=0.0)
+    with pytest.raises(IsdrefError, match="one seed"):
+        vehiclesim.evaluate("wang2024_half", "pdd", road, seeds=(0, 1), duration=1.0,
+                            warmup=0.0)
+    out = run("vehicle", "half", "--road-file", str(EXAMPLE), "--duration", "3", "--warmup", "1",
+              "--json")
+    assert out.returncode == 0, out.stderr
+    res = json.loads(out.stdout)
+    assert res["input"] == "measured" and res["road"]["start_m"] > 2.6
+    assert res["linear_fixed_dampers"]["rms"] is None

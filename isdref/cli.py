@@ -117,7 +117,7 @@ def _add_profile_args(p):
                    help="drive a measured profile (distance_m, then one or two tracks' "
                         "elevations; see 'isdref road classify') at --speed instead of a "
                         "random road")
-    p.add_argument("--track", default="0", metavar="NAME|INDEX",
+    p.add_argument("--track", metavar="NAME|INDEX",
                    help="--road-file: the track under a quarter or half car (0, the first; a "
                         "full car takes a two-track profile's both tracks)")
     p.add_argument("--road-start", type=_finite_nonneg, metavar="M",
@@ -143,6 +143,10 @@ def _road(args):
     """The random road of --road, --grade, --gq and --speed, or the measured road of
     --road-file (which takes none of the first three)."""
     if getattr(args, "road_file", None) is None:
+        given = [f for f, n in (("--track", "track"), ("--road-start", "road_start"))
+                 if getattr(args, n, None) is not None]
+        if given:
+            raise IsdrefError(f"{', '.join(given)}: for a measured road (--road-file) only")
         return Road(grade=args.grade or "C", speed=args.speed, gq=args.gq,
                     kind=args.road or "filtered")
     from . import roadprofile
@@ -152,7 +156,7 @@ def _road(args):
                           "road only")
     if args.seeds is not None:
         raise IsdrefError("--road-file is one road path: --seeds does not apply")
-    track = int(args.track) if args.track.isdigit() else args.track
+    track = _track(args.track or "0")
     start = args.road_start
     if start is None:                 # the rear wheels of a half or full car need road too
         start = float(getattr(args, "rear_start", 0.0))
@@ -355,19 +359,24 @@ def _cmd_nonlinear(args):
     print(strictjson.dumps(res.to_dict()) if args.json else res.to_text())
 
 
+def _track(text):
+    """A track given as an index (ASCII digits) or a name."""
+    return int(text) if text.isascii() and text.isdigit() else text
+
+
 def _cmd_road_classify(args):
     from . import roadprofile
     profile = roadprofile.read_profile(args.path)
     tracks = profile.tracks if args.track is None else \
-        [profile.tracks[profile.track_index(int(args.track) if args.track.isdigit()
-                                            else args.track)]]
+        [profile.tracks[profile.track_index(_track(args.track))]]
     res = [roadprofile.classify_profile(profile, t) for t in tracks]
     if args.json:
         print(strictjson.dumps({"profile": profile.to_dict(),
                                 "tracks": [r.to_dict() for r in res]}))
     else:
         print(f"{profile.source}: {profile.length:g} m, {profile.distance.size} points at "
-              f"{profile.spacing:g} m{' (resampled to uniform spacing)' if profile.resampled else ''}"
+              f"{profile.spacing:g} m"
+              f"{' (resampled to uniform spacing)' if profile.resampled else ''}"
               f", sha256 {profile.digest[:12]}")
         for r in res:
             print(r.to_text())
@@ -377,7 +386,8 @@ def _cmd_road_make(args):
     from . import roadprofile
     from .road import GRADES
     gd = GRADES[args.iso_class] if args.iso_class else args.gd
-    profile = roadprofile.synthesize_profile(gd, args.length, args.spacing, args.seed, args.waviness)
+    profile = roadprofile.synthesize_profile(gd, args.length, args.spacing, args.seed,
+                                             args.waviness)
     path = roadprofile.write_profile(profile, args.out)
     print(f"wrote {path}: {profile.source}")
 

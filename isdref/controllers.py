@@ -25,6 +25,12 @@ Laws:
   checked first (DIGEST section 3).
 * skyhook, two-state (Karnopp, Crosby & Harwood 1974, J. Eng. Ind. 96(2)):
   cmax if vs v > 0 else cmin.
+
+  The on-off laws (skyhook, groundhook, ADD, SH-ADD) take cmin while a velocity their sign
+  test multiplies is within v_tol of zero (abs(v) <= v_tol, and abs(vs) or abs(vu) for
+  skyhook and groundhook): the sign of a product of nearly-zero numbers is round-off (at
+  rest the body's velocity is 1e-20, and two engines that differ by round-off would switch
+  differently), and the force at stake is at most cmax v_tol.
 * groundhook, two-state (Valasek et al. 1997, Vehicle System Dynamics 27 suppl.):
   cmax if -vu v > 0 else cmin.
 * add, acceleration-driven damper (Savaresi, Silani & Bittanti 2005, ASME J. Dyn.
@@ -73,6 +79,7 @@ LAWS = ("passive", "pdd", "skyhook", "groundhook", "add", "sh-add")
 PASSIVE, PDD, SKYHOOK, GROUNDHOOK, ADD, SH_ADD = range(len(LAWS))
 S1_LOOP = ("exact", "lagged")       # S1 algebraic loop: solved exactly / last-step acceleration
 UPDATES = ("stage", "step")         # law evaluated at every RK4 stage / once per step
+TAU_MIN = 1e-6                      # s: a shorter damper lag is no damper (and overflows)
 
 
 @njit(cache=True, inline="always")
@@ -109,15 +116,17 @@ def command(law, cmin, cmax, c_fixed, v_tol, alpha, x, v, vs, vu, f0, slope, acc
         return c_fixed
     if law == PDD:
         return pdd_cases(x, v, f0, slope, cmin, cmax, v_tol)
+    if abs(v) <= v_tol:                               # the on-off laws' dead band
+        return cmin
     if law == SKYHOOK:
-        on = vs * v > 0.0
+        on = abs(vs) > v_tol and vs * v > 0.0
     elif law == GROUNDHOOK:
-        on = -vu * v > 0.0
+        on = abs(vu) > v_tol and -vu * v > 0.0
     elif law == ADD:
         on = acc * v > 0.0
     else:
         if acc * acc - alpha * alpha * vs * vs <= 0.0:
-            on = vs * v > 0.0
+            on = abs(vs) > v_tol and vs * v > 0.0
         else:
             on = acc * v > 0.0
     return cmax if on else cmin
@@ -172,9 +181,9 @@ class Controller:
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise IsdrefError(f"controller {name} must be a finite number >= 0, got {value!r}")
         if not (isinstance(self.tau, (int, float)) and math.isfinite(self.tau)
-                and self.tau >= 0):
-            raise IsdrefError(f"the damper lag tau must be a finite number >= 0 s, got "
-                              f"{self.tau!r}")
+                and (self.tau == 0 or self.tau >= TAU_MIN)):
+            raise IsdrefError(f"the damper lag tau must be 0 (none) or a finite number >= "
+                              f"{TAU_MIN:g} s, got {self.tau!r}")
         if not (isinstance(self.f_max, (int, float)) and self.f_max > 0):   # inf allowed
             raise IsdrefError(f"the damper force limit f_max must be > 0 N, got {self.f_max!r}")
         if self.cmin > self.cmax:
@@ -203,6 +212,18 @@ class Controller:
                        x, v, vs, vu, f0, slope, acc)
 
 
+OPTIONS = ("v_tol", "alpha", "s1_loop", "update", "tau", "f_max")   # besides law and range
+
+
+def check_options(options):
+    """Refuse controller options that :class:`Controller` does not have (one line, not a
+    TypeError from deep inside an engine)."""
+    unknown = sorted(set(options) - set(OPTIONS))
+    if unknown:
+        raise IsdrefError(f"unknown controller option{'s' if len(unknown) > 1 else ''} "
+                          f"{', '.join(map(repr, unknown))}; known: {', '.join(OPTIONS)}")
+
+
 def for_car(law, car, **options):
     """A controller with the damping range and fixed value of a car's controlled damper.
 
@@ -218,12 +239,17 @@ def for_car(law, car, **options):
     IsdrefError
         For a law other than passive on a strut without a controlled damper.
     """
+    check_options(options)
     name = car.layout.controlled
     if name is None:
         if law != "passive":
             raise IsdrefError(f"the {law} law needs a controlled damper, a direct damper branch "
                               f"between the masses; {car.layout.expression!r} has none (use "
                               "--controller passive, or add one: 'c | ...')")
-        return Controller(law, 0.0, 0.0, 0.0, **options)
+        ctrl = Controller(law, 0.0, 0.0, 0.0, **options)
+        if not ctrl.ideal:
+            raise IsdrefError(f"a damper lag or force limit needs a controlled damper; "
+                              f"{car.layout.expression!r} has none")
+        return ctrl
     p = car.params
     return Controller(law, p["cmin"], p["cmax"], p[name], **options)

@@ -372,8 +372,9 @@ def simulate(structure, param_sets=None, law="pdd", seeds=(0,), duration=100.0, 
         Quarter car of the defaults (default: the layout's).
     tire_liftoff : bool
         The tyre can leave the road: it pushes, never pulls, so its dynamic load never
-        exceeds the static load (ms + mu) g (:attr:`~isdref.quartercar.QuarterCar.static_tire_load`); the metrics count the time off
-        the road. Default: the linear tyre of eq. 1.
+        exceeds the static load (ms + mu) g
+        (:attr:`~isdref.quartercar.QuarterCar.static_tire_load`); the metrics count the
+        time off the road. Default: the linear tyre of eq. 1.
     stops : (float, float), optional
         Bump stops: the stroke s in m (free travel abs(z_s - z_u) <= s) and the stops'
         stiffness in N/m beyond it (:func:`stop_force`); the metrics count the time on the
@@ -411,7 +412,7 @@ def simulate(structure, param_sets=None, law="pdd", seeds=(0,), duration=100.0, 
     layout = quartercar.resolve(structure)
     cars = [quartercar.build(layout, ps, vehicle) for ps in param_sets]
     ctrls = [controllers.for_car(law, car, **options) for car in cars]
-    warnings = check_step(cars, ctrls, dt)
+    warnings = check_step(cars, ctrls, dt, stops)
     pk = pack(cars)
     P, S = len(cars), len(seeds)
     R = P * S
@@ -519,9 +520,10 @@ def damper_settings(ctrl):
     return sorted({ctrl.cmin, 0.5 * (ctrl.cmin + ctrl.cmax), ctrl.cmax})
 
 
-def check_step(cars, ctrls, dt):
+def check_step(cars, ctrls, dt, stops=None):
     """Refuse an RK4 step beyond the stability or accuracy bound of any car's modes at
-    any damper setting its law can command (see :mod:`isdref.guards`).
+    any damper setting its law can command, of the damper's lag and, with `stops`
+    (stroke m, stiffness N/m), of the car on its bump stops (see :mod:`isdref.guards`).
 
     Returns
     -------
@@ -536,6 +538,13 @@ def check_step(cars, ctrls, dt):
     if ctrls and ctrls[0].tau > 0:            # the damper's lag is a mode of its own
         modes.append((f"the damper's lag tau = {ctrls[0].tau:g} s",
                       np.array([-1.0 / ctrls[0].tau])))
+    s_stop, k_stop = check_stops(stops)
+    if s_stop < math.inf:                     # on the stops: their spring joins the strut's
+        for i, (car, ctrl) in enumerate(zip(cars, ctrls)):
+            A = car.dynamics(damper_settings(ctrl)[-1])[0]
+            C, _ = car.measure()
+            modes.append((f"the bump stops ({k_stop:g} N/m) engaged", np.linalg.eigvals(
+                A + k_stop * np.outer(car.real.B[:, 1], C[TRAVEL]))))
     return guards.check_rk4_step(dt, modes)
 
 
@@ -711,7 +720,8 @@ def summarize(result, index=0):
                             else float(result.beyond_stroke[index].max()))
     out["growth"] = float(result.growth[index].mean())
     out["warnings"] = list(result.warnings)
-    if guards.exceeds(out["growth"], GROWTH_FLAG):
+    moving = bool(np.all(J[:, 0] > 0))         # a flat road: no growth to speak of
+    if moving and guards.exceeds(out["growth"], GROWTH_FLAG):
         out["warnings"].append(f"the RMS body acceleration of the run's second half is "
                                f"{out['growth']:.2f}x its first half's: the response is still "
                                "building up (a weakly damped mode), so the RMS depends on the "

@@ -125,7 +125,8 @@ def _source(key, pattern, law, lag=False, limit=False, liftoff=False, stops=Fals
         lines.append(f"    {name} = " + (" + ".join(terms) if terms else "0.0"))
     if liftoff:    # the tyre's excess pull (tire - W) / kt, taken out along b_r = M^-1 e_u kt
         lines.append(f"    ex = min(v[{o['w_lift']}, r] - tire, 0.0) / v[{o['dtire']}, r]")
-        lines += [f"    d{i} += v[{o['br'] + pattern['rB'].index(i)}, r] * ex" for i in pattern["rB"]]
+        lines += [f"    d{i} += v[{o['br'] + pattern['rB'].index(i)}, r] * ex"
+                  for i in pattern["rB"]]
         lines.append(f"    tire = min(tire, v[{o['w_lift']}, r])")
     i_acc = pattern["i_acc"]
     f_max = f"v[{o['cp'] + F_MAX}, r]"
@@ -157,7 +158,7 @@ def _source(key, pattern, law, lag=False, limit=False, liftoff=False, stops=Fals
         f"    u = {clip(f'x{n_strut} * vel' if lag else 'c * vel')}",
     ]
     if lag:
-        lines.append(f"    d{n_strut} = (c - x{n_strut}) / v[{o['cp'] + TAU}, r]   # the damper's lag")
+        lines.append(f"    d{n_strut} = (c - x{n_strut}) / v[{o['cp'] + TAU}, r]   # its lag")
     if stops:
         lines.append("    u_all = u + fs")
     for i in pattern["rU"]:

@@ -518,8 +518,8 @@ def simulate_batch(structure, value_sets, z, dt, law="passive", vehicle=None, **
 def _check_warnings(data):
     counts = {mujoco.mjtWarning(i).name: data.warning[i].number
               for i in range(len(data.warning)) if data.warning[i].number}
-    if counts:
-        raise IsdrefError(f"MuJoCo raised warnings: {counts}")
+    if counts:                  # an unstable or overflowing integration: a meaningless number
+        raise NumericalError(f"MuJoCo raised warnings: {counts}")
 
 
 def linearize(structure, values=None, c=None, eps=1e-6, dt=mjcf.TIMESTEP, vehicle=None):
@@ -580,7 +580,7 @@ def simulate(structure, values=None, law="passive", seeds=(0,), duration=100.0, 
     n_steps = int(round(duration / dt))
     car = mjcf.layout(structure, values, vehicle=vehicle).car
     ctrl = controllers.for_car(law, car, **options)
-    warnings = engine.check_step([car], [ctrl], dt)
+    warnings = engine.check_step([car], [ctrl], dt, stops)
     measured = engine.measured_path(road, seeds, n_steps, dt)
     hist = []
     for seed in seeds:

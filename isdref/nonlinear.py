@@ -23,6 +23,7 @@ import numpy as np
 import pandas as pd
 
 from . import controllers, engine
+from .errors import IsdrefError
 from .road import GRADES, Road
 
 TAUS = (0.0, 0.005, 0.01, 0.02, 0.04)          # s: ideal, then typical valve/MR dampers
@@ -38,6 +39,13 @@ def _ci(values):
         return float(a.mean()), 0.0
     return float(a.mean()), float(stats.t.ppf(0.975, a.size - 1) * a.std(ddof=1)
                                   / math.sqrt(a.size))
+
+
+def _seeds(seeds):
+    """Seeds 0 .. seeds - 1; an interval needs two."""
+    if not (isinstance(seeds, int) and seeds >= 2):
+        raise IsdrefError(f"a study's 95 % intervals need at least 2 seeds, got {seeds!r}")
+    return list(range(seeds))
 
 
 def _stats(res):
@@ -102,7 +110,7 @@ class LagStudy:
                             and q["dt"] == s["dt"])
                 lines.append(f"  {r['law']:11s} tau {1e3 * r['tau']:4.0f} ms: dt {r['dt']:g} s "
                              f"{r['jerk'][0]:.4g}, dt {s['dt']:g} s {main['jerk'][0]:.4g}")
-        return "\n".join(lines)
+        return "\n".join(lines + [f"warning: {w}" for w in s["warnings"]])
 
 
 def lag_study(taus=TAUS, laws=None, structure="S4", seeds=4, duration=50.0, dt=1e-3,
@@ -130,13 +138,17 @@ def lag_study(taus=TAUS, laws=None, structure="S4", seeds=4, duration=50.0, dt=1
     """
     road = road or Road()
     laws = list(laws or [k for k in controllers.LAWS if k != "passive"])
-    sd = list(range(seeds))
+    sd = _seeds(seeds)
+    dts = [h for h in dts if h != dt]
+    notes = []
     base = engine.simulate("S0", None, "passive", sd, duration, dt, road, warmup)
+    notes += base.warnings
     passive_j1 = base.J[0, :, 0]
     rows = []
     for tau in taus:
         for law in laws:
             res = engine.simulate(structure, None, law, sd, duration, dt, road, warmup, tau=tau)
+            notes += res.warnings
             rows.append({"law": law, "structure": structure, "tau": float(tau), "dt": dt,
                          **_stats(res),
                          "J1_vs_passive": float(res.J[0, :, 0].mean() / passive_j1.mean() - 1)})
@@ -148,12 +160,15 @@ def lag_study(taus=TAUS, laws=None, structure="S4", seeds=4, duration=50.0, dt=1
             for law in laws:
                 res = engine.simulate(structure, None, law, sd, duration, h, road, warmup,
                                       tau=tau)
+                notes += res.warnings
                 rows.append({"law": law, "structure": structure, "tau": float(tau), "dt": h,
                              **_stats(res), "J1_vs_passive": float(
                                  res.J[0, :, 0].mean() / passive_j1.mean() - 1), "rank": 0})
     return LagStudy(rows, {"structure": structure, "seeds": seeds, "duration": duration,
                            "dt": dt, "warmup": warmup, "road": road.describe(),
-                           "passive_J1": list(_ci(passive_j1))})
+                           "taus": [float(t) for t in taus], "laws": laws, "dts": dts,
+                           "passive_J1": list(_ci(passive_j1)),
+                           "warnings": list(dict.fromkeys(notes))})
 
 
 @dataclass(frozen=True)
@@ -204,9 +219,10 @@ class LiftoffStudy:
                                     for k in ("J1", "J2", "J3")))
         for k, g in self.onset.items():
             lines.append(f"{k}: the tyre's lift-off changes a metric by more than "
-                         f"{100 * THRESHOLD:g} % (beyond its 95 % interval) from grade {g}" if g else
+                         f"{100 * THRESHOLD:g} % (beyond its 95 % interval) from grade {g}"
+                         if g else
                          f"{k}: no grade changes a metric by more than {100 * THRESHOLD:g} %")
-        return "\n".join(lines)
+        return "\n".join(lines + [f"warning: {w}" for w in s["warnings"]])
 
 
 def liftoff_study(grades="ABCDEFGH", cases=(("S0", "passive"), ("S4", "pdd")), seeds=4,
@@ -229,8 +245,8 @@ def liftoff_study(grades="ABCDEFGH", cases=(("S0", "passive"), ("S4", "pdd")), s
     -------
     LiftoffStudy
     """
-    sd = list(range(seeds))
-    rows, onset = [], {}
+    sd = _seeds(seeds)
+    rows, onset, notes = [], {}, []
     for structure, law in cases:
         onset[structure] = None
         for grade in grades:
@@ -238,6 +254,7 @@ def liftoff_study(grades="ABCDEFGH", cases=(("S0", "passive"), ("S4", "pdd")), s
             lin = engine.simulate(structure, None, law, sd, duration, dt, road, warmup)
             lift = engine.simulate(structure, None, law, sd, duration, dt, road, warmup,
                                    tire_liftoff=True)
+            notes += lin.warnings + lift.warnings
             change = {k: list(_ci(lift.J[0, :, i] / lin.J[0, :, i] - 1))    # paired per seed
                       for i, k in enumerate(("J1", "J2", "J3"))}
             rows.append({"structure": structure, "law": law, "grade": grade,
@@ -248,5 +265,7 @@ def liftoff_study(grades="ABCDEFGH", cases=(("S0", "passive"), ("S4", "pdd")), s
                                                 for m, h in change.values()):
                 onset[structure] = grade
     return LiftoffStudy(rows, onset, {"seeds": seeds, "duration": duration, "dt": dt,
-                                      "speed": speed, "warmup": warmup,
-                                      "threshold": THRESHOLD})
+                                      "speed": speed, "warmup": warmup, "grades": list(grades),
+                                      "cases": [list(c) for c in cases],
+                                      "threshold": THRESHOLD,
+                                      "warnings": list(dict.fromkeys(notes))})

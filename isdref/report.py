@@ -1038,7 +1038,8 @@ def _sec_nonlinear(res, tables):
         f"({_runs(s['seeds'], s['duration'])}, 95 % Student intervals).",
         "",
         f"- **The damper's lag.** PDD's J1 against the passive S0: {pdd}. Best law per lag: "
-        + ", ".join(f"{first[t]} at {1e3 * t:g} ms" for t in taus) + f" ({_ref('tab-nonlinear_lag')}).",
+        + ", ".join(f"{first[t]} at {1e3 * t:g} ms" for t in taus)
+        + f" ({_ref('tab-nonlinear_lag')}).",
         f"- **The ideal on-off damper misjudges the baselines**: {onoff}. The controller "
         "comparison above, with ideal dampers, is no evidence for a ranking of the laws.",
         f"- **Jerk of an ideal on-off damper is a property of the step**: {steps}.",

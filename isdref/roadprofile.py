@@ -32,12 +32,14 @@ import hashlib
 import io
 import math
 import os
+import tempfile
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from .errors import IsdrefError
+from .errors import IsdrefError, NumericalError
 from .road import N0
 
 CLASSES = "ABCDEFGH"
@@ -45,7 +47,10 @@ CLASS_LIMITS = tuple(32e-6 * 4.0**k for k in range(7))   # m^3: A < 32e-6 <= B <
 ISO_BAND = (0.011, 2.83)            # cycles/m, the spatial frequencies of ISO 8608
 MIN_BANDS = 6                       # one-third-octave bands a classification needs (2 octaves)
 MIN_POINTS = 64                     # samples a profile needs
+MAX_POINTS = 20_000_000             # samples a synthesized profile may have (160 MB a track)
+MAX_ELEVATION = 1e4                 # m: a larger |elevation| is no road
 _UNITS = {"m": 1.0, "mm": 1e-3}     # column-name suffix -> metres
+_OTHER_UNITS = ("km", "cm", "dm", "um", "in", "ft", "yd", "mi")   # refused, not guessed
 
 
 @dataclass(frozen=True)
@@ -117,13 +122,13 @@ class Profile:
             raise IsdrefError(f"the profile's start must be in [0, {self.length:g}) m, got "
                               f"{start!r}")
         row = self.track_index(track)
-        x = self.distance[0] + start + speed * dt * np.arange(n_steps + 1)
-        if not x[-1] <= self.distance[-1] + 1e-12 * self.length:       # round-off of u dt k
+        x = start + speed * dt * np.arange(n_steps + 1)          # from the first point, m
+        if not x[-1] <= self.length * (1 + 1e-12):               # round-off of u dt k
             raise IsdrefError(f"the run needs {speed * dt * n_steps:g} m of road at {speed:g} m/s "
                               f"but {self.source} has {self.length - start:g} m after its start "
                               f"({self.duration(speed, start):.4g} s): shorten the run or lower "
                               "the speed")
-        return np.interp(x, self.distance, self.elevation[row])
+        return np.interp(x, self.distance - self.distance[0], self.elevation[row])
 
     def to_dict(self) -> dict:
         """The profile's provenance and grid (SI units)."""
@@ -159,31 +164,51 @@ def read_profile(path: str | os.PathLike) -> Profile:
         non-finite or too few values, or with distances that do not increase.
     """
     p = Path(path)
-    if not p.is_file():
+    if not p.exists():
         raise IsdrefError(f"road profile {str(path)!r}: no such file")
+    if not p.is_file():
+        raise IsdrefError(f"road profile {str(path)!r}: not a regular file")
     raw = p.read_bytes()
     try:
-        text = raw.decode("utf-8")
+        text = raw.decode("utf-8-sig")                      # a byte-order mark is no data
     except UnicodeDecodeError:
         raise IsdrefError(f"road profile {str(path)!r}: not a UTF-8 text file") from None
     lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
     if not lines:
         raise IsdrefError(f"road profile {str(path)!r}: empty")
-    names = [n.strip() for n in lines[0].split(",")]
-    if len(names) not in (2, 3) or any(_is_number(n) for n in names):
+    names = [n.strip().strip('"\'').strip() for n in lines[0].split(",")]
+    if len(names) not in (2, 3):
         raise IsdrefError(f"road profile {str(path)!r}: the first line must name 2 or 3 columns "
                           "(distance, then one or two tracks), e.g. distance_m,elevation_m")
+    if any(_is_number(n) for n in names):
+        raise IsdrefError(f"road profile {str(path)!r}: the first line must be a header of "
+                          "column names, not numbers, e.g. distance_m,elevation_m")
+    if not all(names) or len(set(names)) != len(names):
+        raise IsdrefError(f"road profile {str(path)!r}: every column needs a name of its own, "
+                          f"got {', '.join(map(repr, names))}")
+    scale = np.array([_unit(n, path) for n in names])
+    if len(lines) < 2:
+        raise IsdrefError(f"road profile {str(path)!r}: a header and no data")
     try:
-        data = np.loadtxt(io.StringIO("\n".join(lines[1:])), delimiter=",", ndmin=2)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            data = np.loadtxt(io.StringIO("\n".join(lines[1:])), delimiter=",", ndmin=2)
     except ValueError as exc:
         raise IsdrefError(f"road profile {str(path)!r}: {exc}") from None
     if data.shape[1] != len(names):
         raise IsdrefError(f"road profile {str(path)!r}: {data.shape[1]} columns, the header "
                           f"names {len(names)}")
-    scale = np.array([_UNITS.get(n.rsplit("_", 1)[-1].lower(), 1.0) if "_" in n else 1.0
-                      for n in names])
     return _profile(data.T * scale[:, None], tuple(names[1:]), str(path),
                     hashlib.sha256(raw).hexdigest())
+
+
+def _unit(name, path):
+    """Metres per unit of a column from its name's suffix (``_mm``; none or ``_m``: m)."""
+    suffix = name.rsplit("_", 1)[-1].lower() if "_" in name else ""
+    if suffix in _OTHER_UNITS:
+        raise IsdrefError(f"road profile {str(path)!r}: column {name!r} is in {suffix}; isdref "
+                          "reads metres (_m or no suffix) and millimetres (_mm)")
+    return _UNITS.get(suffix, 1.0)
 
 
 def _is_number(text):
@@ -201,12 +226,15 @@ def _profile(columns, tracks, source, digest):
         raise IsdrefError(f"road profile {source!r}: {x.size} points, at least {MIN_POINTS} needed")
     if not np.all(np.isfinite(columns)):
         bad = int(np.argwhere(~np.isfinite(columns))[0, 1])
-        raise IsdrefError(f"road profile {source!r}: a value that is not a finite number at "
-                          f"point {bad}")
+        raise IsdrefError(f"road profile {source!r}: a value that is not a finite number in "
+                          f"data row {bad + 1}")
+    if not np.all(np.abs(z) <= MAX_ELEVATION):
+        raise IsdrefError(f"road profile {source!r}: an elevation beyond {MAX_ELEVATION:g} m "
+                          "is no road (check the units)")
     steps = np.diff(x)
     if not np.all(steps > 0):
-        raise IsdrefError(f"road profile {source!r}: the distance does not increase at point "
-                          f"{int(np.argmin(steps > 0)) + 1}")
+        raise IsdrefError(f"road profile {source!r}: the distance does not increase at data "
+                          f"row {int(np.argmin(steps > 0)) + 2}")
     dx = float(np.median(steps))
     uniform = bool(np.all(np.abs(steps - dx) <= 1e-6 * dx))
     if uniform:
@@ -250,21 +278,32 @@ def synthesize_profile(gd_n0: float, length: float = 1000.0, spacing: float = 0.
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
             raise IsdrefError(f"{name} must be a positive finite number, got {value!r}")
     n = int(round(length / spacing))
-    if n < MIN_POINTS:
-        raise IsdrefError(f"a profile of {length:g} m at {spacing:g} m has {n} samples, at least "
-                          f"{MIN_POINTS} needed")
+    if not MIN_POINTS <= n <= MAX_POINTS:
+        raise IsdrefError(f"a profile of {length:g} m at {spacing:g} m has {n} samples; isdref "
+                          f"makes {MIN_POINTS} to {MAX_POINTS:.0e}")
+    if spacing < 1e-4:
+        raise IsdrefError(f"a spacing of {spacing:g} m is below what the CSV's 1e-6 m "
+                          "resolution writes faithfully (1e-4 m)")
     dn = 1.0 / (n * spacing)
     i = np.arange(1, n // 2 + 1)
-    amp = np.sqrt(2.0 * gd_n0 * (i * dn / N0) ** -waviness * dn)
+    with np.errstate(all="ignore"):                      # an overflow is checked below
+        amp = np.sqrt(2.0 * gd_n0 * (i * dn / N0) ** -waviness * dn)
     phase = np.random.default_rng(int(seed)).uniform(0.0, 2.0 * math.pi, i.size)
     spectrum = np.zeros(n // 2 + 1, dtype=complex)
     spectrum[1:] = 0.5 * n * amp * np.exp(1j * phase)        # irfft's scaling: sum of cosines
     if n % 2 == 0:
         spectrum[-1] = n * amp[-1] * np.cos(phase[-1])       # the Nyquist term is real
-    z = np.fft.irfft(spectrum, n)
+    with np.errstate(all="ignore"):
+        z = np.fft.irfft(spectrum, n)
+    if not np.all(np.isfinite(z)):
+        raise NumericalError(f"Gd(n0) {gd_n0:g} m^3 with waviness {waviness:g} overflows at the "
+                             "profile's lowest frequencies: no finite profile")
+    if not np.abs(z).max() >= 1e-4:
+        raise IsdrefError(f"Gd(n0) {gd_n0:g} m^3 gives elevations below 1e-4 m, which the CSV's "
+                          "1e-6 m resolution cannot write faithfully")
     x = spacing * np.arange(n)
     made = (f"synthesized ISO 8608 profile (Gd(n0) {gd_n0:g} m^3, w {waviness:g}, "
-            f"{length:g} m at {spacing:g} m, seed {seed})")
+            f"{n * spacing:g} m at {spacing:g} m, seed {seed})")
     digest = hashlib.sha256(np.stack([x, z]).tobytes()).hexdigest()
     return Profile(x, z[None, :], ("elevation_m",), made, digest)
 
@@ -285,21 +324,30 @@ def write_profile(profile: Profile, path: str | os.PathLike) -> Path:
     Path
         The file written.
     """
+    if not str(path).strip():
+        raise IsdrefError("give the profile a file name")
     p = Path(path)
     if p.exists() or p.is_symlink():
         raise IsdrefError(f"{str(path)!r} exists; isdref does not replace a file: choose "
                           "another name")
+    if not p.parent.is_dir():
+        raise IsdrefError(f"{str(path)!r}: no folder {str(p.parent)!r}")
     header = ",".join(("distance_m",) + tuple(profile.tracks))
     rows = np.column_stack([profile.distance, profile.elevation.T])
     buf = io.StringIO()
     buf.write(f"# {profile.source}\n{header}\n")
     np.savetxt(buf, rows, delimiter=",", fmt="%.6f")
-    tmp = p.with_name(f".{p.name}.{os.getpid()}.tmp")
-    tmp.write_text(buf.getvalue())
+    fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=f".{p.name}.", suffix=".tmp")  # our own
     try:
-        os.link(tmp, p)                  # fails if the name appeared meanwhile: never replaces
+        with os.fdopen(fd, "w") as f:
+            f.write(buf.getvalue())
+        try:
+            os.link(tmp, p)              # fails if the name appeared meanwhile: never replaces
+        except FileExistsError:
+            raise IsdrefError(f"{str(path)!r} appeared while writing; isdref does not replace "
+                              "a file") from None
     finally:
-        tmp.unlink()
+        os.unlink(tmp)                   # the file mkstemp made for us, nothing else
     return p
 
 
@@ -326,6 +374,9 @@ class Classification:
         Gd(n0) / 2 (isdref reads Gq two-sided).
     track : str
     source : str
+    at_bound : bool
+        The free fit's w sits on its search bound (0.5 or 6): the profile is no power law
+        of any w in that range.
     """
 
     iso_class: str
@@ -339,6 +390,7 @@ class Classification:
     road_gq: float = 0.0
     track: str = ""
     source: str = ""
+    at_bound: bool = False
 
     def to_dict(self) -> dict:
         """Every value of the classification (SI units)."""
@@ -347,7 +399,8 @@ class Classification:
                 "band_cycles_per_m": list(self.band), "n0": N0,
                 "bands": {"centre_cycles_per_m": self.centres.tolist(),
                           "psd_m3": self.psd.tolist()},
-                "road_gq": self.road_gq, "track": self.track, "source": self.source}
+                "road_gq": self.road_gq, "track": self.track, "source": self.source,
+                "waviness_at_bound": self.at_bound}
 
     def to_text(self) -> str:
         """A short report."""
@@ -356,7 +409,8 @@ class Classification:
             f"  Gd(n0) = {self.gd_n0:.4g} m^3 at n0 = {N0:g} cycles/m (w = 2, scatter "
             f"{self.scatter:.3f} dex over {len(self.centres)} third-octave bands, "
             f"{self.band[0]:.3g}-{self.band[1]:.3g} cycles/m)",
-            f"  free fit: Gd(n0) = {self.gd_n0_free:.4g} m^3, waviness w = {self.waviness:.3f}",
+            f"  free fit: Gd(n0) = {self.gd_n0_free:.4g} m^3, waviness w = {self.waviness:.3f}"
+            + (" (at the fit's bound: w lies outside 0.5-6)" if self.at_bound else ""),
             f"  as rough as isdref's Road(gq={self.road_gq:.4g}) (isdref reads Gq two-sided: "
             "Gd = 2 Gq)"])
 
@@ -388,8 +442,13 @@ def classify_profile(profile: Profile, track: int | str = 0) -> Classification:
     IsdrefError
         A profile too short or too coarse for two octaves of ISO 8608's band.
     """
+    with np.errstate(all="ignore"):
+        return _classify(profile, profile.track_index(track))
+
+
+def _classify(profile, row):
+    """:func:`classify_profile` of track `row`."""
     from scipy import optimize, signal
-    row = profile.track_index(track)
     z, dx = profile.elevation[row], profile.spacing
     nseg = _segment(z.size, dx)
     n, P = signal.welch(z, fs=1.0 / dx, window="hann", nperseg=nseg, noverlap=nseg // 2,
@@ -402,6 +461,9 @@ def classify_profile(profile: Profile, track: int | str = 0) -> Classification:
                           f"ISO 8608 classification needs {MIN_BANDS} (two octaves) within "
                           f"{ISO_BAND[0]}-{ISO_BAND[1]} cycles/m: use a longer or finer profile")
     psd = np.array([P[b].mean() for b in bands])
+    if not np.all(np.isfinite(psd)):
+        raise NumericalError(f"{profile.source}: the PSD of track {profile.tracks[row]} "
+                             "overflows double precision")
     if not np.all(psd > 0):
         raise IsdrefError(f"{profile.source}: track {profile.tracks[row]} is flat in a band "
                           "of ISO 8608's range: there is nothing to classify")
@@ -422,7 +484,8 @@ def classify_profile(profile: Profile, track: int | str = 0) -> Classification:
                           float(np.sqrt(weight @ (dev - log_g2) ** 2) / math.log(10)),
                           (float(n[bands[0]][0]), float(n[bands[-1]][-1])),
                           np.array([math.sqrt(n[b][0] * n[b][-1]) for b in bands]), psd,
-                          gd / 2.0, profile.tracks[row], profile.source)
+                          gd / 2.0, profile.tracks[row], profile.source,
+                          bool(min(res.x - 0.5, 6.0 - res.x) < 1e-3))
 
 
 def _segment(size, dx):

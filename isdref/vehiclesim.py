@@ -100,6 +100,7 @@ def setup(model, law="passive", speed=20.0, dt=1e-3, **options):
         A law other than passive at a corner without a controlled damper, or a step
         beyond RK4's stability or 1 % accuracy bound (:mod:`isdref.guards`).
     """
+    controllers.check_options(options)
     model = model if isinstance(model, VehicleModel) else build(model)
     v = model.vehicle
     ctrls = []

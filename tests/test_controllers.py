@@ -139,3 +139,15 @@ def test_for_car_without_a_controlled_damper():
     assert str(err.value) == (
         "the skyhook law needs a controlled damper, a direct damper branch between the "
         "masses; 'k | (c + b)' has none (use --controller passive, or add one: 'c | ...')")
+
+
+def test_unknown_controller_options_are_one_line_everywhere():
+    import dataclasses
+    from isdref import engine, vehiclesim
+    # the list the check uses is the Controller's own fields (a new field cannot be missed)
+    assert set(K.OPTIONS) == {f.name for f in dataclasses.fields(K.Controller)} - {
+        "law", "cmin", "cmax", "c_fixed"}
+    with pytest.raises(IsdrefError, match="unknown controller option 'vtol'"):
+        engine.simulate("S4", duration=0.5, vtol=1e-3)
+    with pytest.raises(IsdrefError, match="unknown controller option 'stops'"):
+        vehiclesim.setup("wang2024_half", "pdd", stops=(0.1, 1e5))

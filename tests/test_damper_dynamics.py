@@ -95,3 +95,38 @@ def test_the_command_line_names_the_damper_dynamics():
     assert "lag tau = 0.015 s, force limit 2000 N" in out.stdout
     assert run("simulate", "S4", "--duration", "2", "--damper-lag", "1e-4").returncode == 3
     assert run("simulate", "S4", "--duration", "2", "--force-limit", "0").returncode == 2
+
+
+@pytest.mark.parametrize("law, damper", [("skyhook", {}), ("skyhook", {"tau": 0.02}),
+                                         ("groundhook", {"tau": 0.01}), ("sh-add", {})])
+def test_on_off_laws_agree_from_rest_on_a_measured_road(law, damper):
+    # found by an audit: at rest the body's velocity is round-off (1e-20) whose sign
+    # decided skyhook's switch, differently in each engine (J1 apart by up to 3e-2)
+    from importlib import resources
+    from isdref import roadprofile
+    road = roadprofile.MeasuredRoad(roadprofile.read_profile(str(
+        resources.files("isdref.data").joinpath("roads", "iso8608_class_c.csv"))), 20.0)
+    fast = engine.simulate("S4", law=law, duration=2.0, road=road, **damper)
+    mj = mjengine.simulate("S4", law=law, duration=2.0, road=road, **damper)
+    np.testing.assert_allclose(mj.J, fast.J, rtol=1e-9)
+
+
+def test_the_on_off_laws_have_a_dead_band():
+    for law in (controllers.SKYHOOK, controllers.GROUNDHOOK, controllers.ADD,
+                controllers.SH_ADD):
+        args = (law, 100.0, 1000.0, 500.0, 1e-6, 9.42)
+        assert controllers.command(*args, 0.0, 1e-7, 1.0, -1.0, 0.0, 1.0, 1.0) == 100.0
+    sky = (controllers.SKYHOOK, 100.0, 1000.0, 500.0, 1e-6, 9.42)
+    assert controllers.command(*sky, 0.0, 0.1, 1e-20, 0.0, 0.0, 1.0, 0.0) == 100.0
+    assert controllers.command(*sky, 0.0, 0.1, 0.2, 0.0, 0.0, 1.0, 0.0) == 1000.0
+
+
+def test_stops_too_stiff_for_the_step_are_exit_3_in_both_engines():
+    for run_ in (engine.simulate, mjengine.simulate):
+        with pytest.raises(NumericalError, match="bump stops"):
+            run_("S0", law="passive", duration=0.5, stops=(0.001, 1e9))
+
+
+def test_a_strut_without_a_controlled_damper_refuses_damper_dynamics():
+    with pytest.raises(IsdrefError, match="needs a controlled damper"):
+        engine.simulate("k | b", {"k": 2e4, "b": 100.0}, law="passive", duration=0.5, tau=0.01)

@@ -68,3 +68,12 @@ def test_the_command_line_runs_both_studies():
     assert run("nonlinear", "liftoff", "--grade", "C").returncode == 2
     text = run("nonlinear", "lag", "--seeds", "2", "--duration", "2", "--warmup", "0.5").stdout
     assert "sh-add" in text and "tau ms" in text
+
+
+def test_a_study_needs_two_seeds_and_repeats_only_other_steps():
+    from isdref.errors import IsdrefError
+    with pytest.raises(IsdrefError, match="at least 2 seeds"):
+        nonlinear.liftoff_study(grades="A", seeds=1, duration=1.0, warmup=0.0)
+    res = nonlinear.lag_study(taus=(0.0,), laws=("pdd",), seeds=2, duration=1.0, warmup=0.0,
+                              dts=(1e-3,))
+    assert len(res.rows) == 1 and res.settings["dts"] == []

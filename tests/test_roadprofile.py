@@ -104,7 +104,11 @@ def test_unevenly_spaced_points_are_resampled(tmp_path):
 
 @pytest.mark.parametrize("text, message", [
     ("", "empty"),
-    ("1,2\n3,4\n", "must name"),
+    ("1,2\n3,4\n", "header of column names"),
+    ("d,d\n" + "\n".join(f"{i},{i}" for i in range(100)), "a name of its own"),
+    ("d_km,z\n" + "\n".join(f"{i},{i}" for i in range(100)), "is in km"),
+    ("d,z\n", "no data"),
+    ("d,z\n" + "\n".join(f"{i},{1e300 * i}" for i in range(100)), "is no road"),
     ("d,z\n" + "\n".join(f"{i},{i}" for i in range(10)), "at least 64"),
     ("d,z\n" + "\n".join(f"{i % 50},{i}" for i in range(100)), "does not increase"),
     ("d,z\n" + "\n".join(f"{i},{'nan' if i == 7 else i}" for i in range(100)), "finite"),
@@ -203,3 +207,44 @@ def test_the_vehicles_drive_a_measured_road_in_both_engines(tmp_path):
     res = json.loads(out.stdout)
     assert res["input"] == "measured" and res["road"]["start_m"] > 2.6
     assert res["linear_fixed_dampers"]["rms"] is None
+
+
+def test_writing_a_profile_never_touches_a_file_it_did_not_make(tmp_path):
+    import os
+    victim = tmp_path / "victim.txt"
+    victim.write_text("precious")
+    # the old temporary name, planted as a symlink to someone's file
+    (tmp_path / f".race.csv.{os.getpid()}.tmp").symlink_to(victim)
+    rp.write_profile(rp.synthesize_profile(1e-4, 100.0, 0.5, 0), tmp_path / "race.csv")
+    assert victim.read_text() == "precious" and not (tmp_path / "race.csv").is_symlink()
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        [f".race.csv.{os.getpid()}.tmp", "race.csv", "victim.txt"])    # no temporary left
+    with pytest.raises(IsdrefError, match="no folder"):
+        rp.write_profile(rp.synthesize_profile(1e-4, 100.0, 0.5, 0), tmp_path / "no" / "p.csv")
+    with pytest.raises(IsdrefError, match="file name"):
+        rp.write_profile(rp.synthesize_profile(1e-4, 100.0, 0.5, 0), "")
+
+
+@pytest.mark.parametrize("args, error", [
+    (dict(gd_n0=1e-3, length=1e9), IsdrefError),                 # 1e10 samples: refused
+    (dict(gd_n0=1e-3, waviness=400.0), rp.NumericalError),        # overflows: no profile
+    (dict(gd_n0=1e-15), IsdrefError),                             # below the CSV's resolution
+    (dict(gd_n0=1e-3, length=1e-2, spacing=1e-7), IsdrefError)])
+def test_profiles_that_cannot_be_made_or_written_are_refused(args, error):
+    with pytest.raises(error):
+        rp.synthesize_profile(**args)
+
+
+def test_track_options_are_checked_on_the_command_line():
+    for bad in (("--road-file", str(EXAMPLE), "--track", "\u00b2"), ("--track", "1"),
+                ("--road-start", "5")):
+        res = run("simulate", "S4", "--duration", "1", *bad)
+        assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1, bad
+    assert run("road", "classify", str(EXAMPLE), "--track", "\u0661").returncode == 2
+
+
+def test_a_flat_road_raises_no_growth_warning(tmp_path):
+    f = tmp_path / "flat.csv"
+    f.write_text("distance_m,elevation_m\n" + "\n".join(f"{0.1 * i:.1f},0.0" for i in range(2000)))
+    out = run("simulate", "S4", "--road-file", str(f), "--duration", "5")
+    assert out.returncode == 0 and "warning" not in out.stderr

@@ -26,7 +26,7 @@ from . import controllers, engine
 from .errors import IsdrefError
 from .road import GRADES, Road
 
-TAUS = (0.0, 0.005, 0.01, 0.02, 0.04)          # s: ideal, then typical valve/MR dampers
+TAUS = (0.0, 0.005, 0.01, 0.015, 0.02, 0.04)   # s: ideal, then typical valve/MR dampers
 THRESHOLD = 0.01                               # relative change of a metric that counts
 
 
@@ -48,6 +48,14 @@ def _seeds(seeds):
     return list(range(seeds))
 
 
+def _vs(res, passive_j1):
+    """J1 against the passive strut's on the same roads: ratio of the means, and the
+    per-seed ratios' mean and 95 % half-width (paired)."""
+    j1 = res.J[0, :, 0]
+    return {"J1_vs_passive": float(j1.mean() / passive_j1.mean() - 1),
+            "J1_vs_passive_paired": list(_ci(j1 / passive_j1 - 1))}
+
+
 def _stats(res):
     """J1-J3 and RMS jerk of parameter set 0 of an engine Result: {name: [mean, ci95]}."""
     J = res.J[0]
@@ -65,7 +73,9 @@ class LagStudy:
     rows : list of dict
         One per (law, tau, dt): ``law``, ``structure``, ``tau`` (s), ``dt`` (s), and
         ``J1``, ``J2``, ``J3``, ``jerk`` as [mean, 95 % half-width] (m/s^2, m, N, m/s^3),
-        ``J1_vs_passive`` (the mean J1 over the passive S0's on the same roads, minus 1)
+        ``J1_vs_passive`` (the mean J1 over the passive S0's on the same roads, minus 1),
+        ``J1_vs_passive_paired`` ([mean, 95 %] of that ratio seed by seed: common roads make
+        it much tighter than the two means' intervals)
         and ``rank`` (J1 rank among the laws at that tau and the main step, 1 = best).
     settings : dict
         Structure, seeds, duration, dt, road and the passive baseline.
@@ -83,6 +93,7 @@ class LagStudy:
         flat = []
         for r in self.rows:
             d = {k: r[k] for k in ("law", "tau", "dt", "J1_vs_passive", "rank")}
+            d["J1_vs_passive_ci95"] = r["J1_vs_passive_paired"][1]
             for k in ("J1", "J2", "J3", "jerk"):
                 d[k], d[f"{k}_ci95"] = r[k]
             flat.append(d)
@@ -94,13 +105,14 @@ class LagStudy:
         lines = [f"{s['structure']} on {s['road']}, {s['seeds']} seeds x {s['duration']:g} s, "
                  f"dt {s['dt']:g} s; passive S0 J1 {s['passive_J1'][0]:.4g} "
                  f"+- {s['passive_J1'][1]:.2g} m/s^2 (95 %)",
-                 f"{'law':11s} {'tau ms':>6s} {'J1 m/s^2':>16s} {'vs S0':>7s} {'rank':>4s} "
-                 f"{'jerk m/s^3':>16s}"]
+                 f"{'law':11s} {'tau ms':>6s} {'J1 m/s^2':>16s} {'vs S0 (paired 95 %)':>20s} "
+                 f"{'rank':>4s} {'jerk m/s^3':>16s}"]
         for r in self.rows:
             if r["dt"] != s["dt"]:
                 continue
             lines.append(f"{r['law']:11s} {1e3 * r['tau']:6.0f} {r['J1'][0]:9.4g} +- "
-                         f"{r['J1'][1]:<5.2g} {100 * r['J1_vs_passive']:+6.1f}% {r['rank']:4d} "
+                         f"{r['J1'][1]:<5.2g} {100 * r['J1_vs_passive']:+7.1f}% +- "
+                         f"{100 * r['J1_vs_passive_paired'][1]:<5.2f}    {r['rank']:4d} "
                          f"{r['jerk'][0]:9.4g} +- {r['jerk'][1]:<5.2g}")
         others = [r for r in self.rows if r["dt"] != s["dt"]]
         if others:
@@ -151,7 +163,7 @@ def lag_study(taus=TAUS, laws=None, structure="S4", seeds=4, duration=50.0, dt=1
             notes += res.warnings
             rows.append({"law": law, "structure": structure, "tau": float(tau), "dt": dt,
                          **_stats(res),
-                         "J1_vs_passive": float(res.J[0, :, 0].mean() / passive_j1.mean() - 1)})
+                         **_vs(res, passive_j1)})
         ranked = sorted((r for r in rows if r["tau"] == tau), key=lambda r: r["J1"][0])
         for i, r in enumerate(ranked):
             r["rank"] = i + 1
@@ -162,8 +174,7 @@ def lag_study(taus=TAUS, laws=None, structure="S4", seeds=4, duration=50.0, dt=1
                                       tau=tau)
                 notes += res.warnings
                 rows.append({"law": law, "structure": structure, "tau": float(tau), "dt": h,
-                             **_stats(res), "J1_vs_passive": float(
-                                 res.J[0, :, 0].mean() / passive_j1.mean() - 1), "rank": 0})
+                             **_stats(res), **_vs(res, passive_j1), "rank": 0})
     return LagStudy(rows, {"structure": structure, "seeds": seeds, "duration": duration,
                            "dt": dt, "warmup": warmup, "road": road.describe(),
                            "taus": [float(t) for t in taus], "laws": laws, "dts": dts,

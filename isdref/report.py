@@ -982,7 +982,9 @@ def _nonlinear_tables(res):
     main = [r for r in lag["rows"] if r["dt"] == lag["settings"]["dt"]]
     lag_df = pd.DataFrame([{"law": r["law"], "tau (ms)": 1e3 * r["tau"],
                             "J1 (m/s^2)": r["J1"][0], "+- 95 %": r["J1"][1],
-                            "J1 vs passive S0 (%)": 100 * r["J1_vs_passive"], "rank": r["rank"],
+                            "J1 vs passive S0 (%)": 100 * r["J1_vs_passive"],
+                            "+- 95 % paired (%)": 100 * r["J1_vs_passive_paired"][1],
+                            "rank": r["rank"],
                             "RMS jerk (m/s^3)": r["jerk"][0]} for r in main])
     lift = res["nonlinear"]["liftoff"]
     lift_df = pd.DataFrame([{"structure": r["structure"], "law": r["law"], "grade": r["grade"],
@@ -1013,7 +1015,8 @@ def _sec_nonlinear(res, tables):
     main = [r for r in lag["rows"] if r["dt"] == s["dt"]]
     by = {(r["law"], r["tau"]): r for r in main}
     taus = sorted({r["tau"] for r in main})
-    pdd = ", ".join(f"{100 * by[('pdd', t)]['J1_vs_passive']:+.1f} % at {1e3 * t:g} ms"
+    pdd = ", ".join(f"{100 * by[('pdd', t)]['J1_vs_passive']:+.1f} % "
+                    f"(+- {100 * by[('pdd', t)]['J1_vs_passive_paired'][1]:.1f}) at {1e3 * t:g} ms"
                     for t in taus)
     first = {t: min((r for r in main if r["tau"] == t), key=lambda r: r["J1"][0])["law"]
              for t in taus}

@@ -32,6 +32,8 @@ def test_a_lag_study_row_is_the_engines_run(lag):
     base = engine.simulate("S0", None, "passive", [0, 1], 4.0, 1e-3, Road(), 1.0)
     assert row["J1_vs_passive"] == pytest.approx(res.J[0, :, 0].mean()
                                                  / base.J[0, :, 0].mean() - 1, rel=1e-12)
+    paired = res.J[0, :, 0] / base.J[0, :, 0] - 1                 # per seed, common roads
+    assert row["J1_vs_passive_paired"] == pytest.approx(list(nonlinear._ci(paired)), rel=1e-12)
     ranks = sorted(r["rank"] for r in lag.rows if r["tau"] == 0.02 and r["dt"] == 1e-3)
     assert ranks == [1, 2]
     assert len(lag.rows) == 4 + 4                      # 2 lags x 2 laws, then 2 x 2 at dt/2
@@ -41,7 +43,8 @@ def test_a_lag_study_prints_and_frames(lag):
     text = lag.to_text()
     assert "passive S0 J1" in text and "jerk against the step" in text
     frame = lag.to_frame()
-    assert list(frame.columns[:5]) == ["law", "tau", "dt", "J1_vs_passive", "rank"]
+    assert list(frame.columns[:6]) == ["law", "tau", "dt", "J1_vs_passive", "rank",
+                                      "J1_vs_passive_ci95"]
     assert len(frame) == len(lag.rows)
 
 

@@ -295,6 +295,9 @@ def _cmd_simulate(args):
 
 def _road_line(road):
     """The road of an output, in words."""
+    if road["kind"] == "bump":
+        return (f"a half-cosine bump of {road['height']:g} m over {road['length']:g} m, "
+                f"{road['start_s']:g} s into the run, at {road['speed']:g} m/s")
     if road["kind"] == "profile":
         iso = road["iso8608"]
         cls = (f"ISO 8608 class {iso['iso_class']}, Gd(n0) {iso['gd_n0']:.3g} m^3"
@@ -421,9 +424,14 @@ def _cmd_vehicle(args):
     _, pre = vehicle.delay_samples(v, args.speed, args.dt)
     args.rear_start = args.speed * pre * args.dt            # the profile the rear wheels need
     road = _road(args)
-    measured = args.road_file is not None
-    if measured and args.bump is not None:
+    measured, bump = args.road_file is not None, args.bump is not None
+    if measured and bump:
         raise IsdrefError("--bump and --road-file are two roads: give one")
+    if bump:
+        given = [f"--{n}" for n in ("road", "grade", "gq", "seeds") if getattr(args, n) is not None]
+        if given:
+            raise IsdrefError(f"--bump is one deterministic road; {', '.join(given)}: for a "
+                              "random road only")
     if not measured:
         vehiclelinear.check_road(road)
     seeds = list(range(args.seeds)) if args.seeds is not None else [args.seed]
@@ -435,17 +443,21 @@ def _cmd_vehicle(args):
         res = vehiclesim.evaluate(model, law, road, seeds, args.duration, args.warmup, args.dt,
                                   args.tracks, args.engine, **options)
     c = model.fixed_dampers()
-    linear = None if measured else vehiclelinear.rms(model, c, road, args.tracks)
+    linear = None if measured or bump else vehiclelinear.rms(model, c, road, args.tracks)
+    road_out = ({"kind": "bump", "height": args.bump, "length": args.bump_length,
+                 "start_s": _BUMP_START_S, "speed": road.speed} if bump else road.to_dict())
     out = {"vehicle": v.name, "kind": v.kind,
            "struts": {k.name: k.layout.expression for k in v.corners},
            "parameters": v.parameters(),
-           "controller": law, "engine": args.engine, "road": road.to_dict(),
+           "controller": law, "engine": args.engine, "road": road_out,
            "tracks": args.tracks,
-           "input": "bump" if args.bump is not None else "measured" if measured else "random",
+           "input": "bump" if bump else "measured" if measured else "random",
            "duration": args.duration, "warmup": args.warmup, "dt": args.dt, **res,
            "linear_fixed_dampers": {"dampers": c.tolist(), "rms": linear,
-                                    **({"rms_reason": "no linear reference of a measured road"}
-                                       if measured else {})},
+                                    **({"rms_reason": "the linear reference is of the random "
+                                                      "road; this run is a "
+                                                      + ("bump" if bump else "measured road")}
+                                       if measured or bump else {})},
            "seconds": time.monotonic() - t0}
     if args.json:
         print(strictjson.dumps(out))
@@ -486,11 +498,11 @@ def _vehicle_bump(model, law, road, args, options):
 
 
 def _print_vehicle(out):
-    tracks = "" if out["road"]["kind"] == "profile" else f"{out['tracks']} tracks, "
+    tracks = "" if out["road"]["kind"] in ("profile", "bump") else f"{out['tracks']} tracks, "
     print(f"{out['vehicle']} ({out['kind']} car), {out['controller']} at every corner "
           f"({out['engine']} engine); {tracks}{_road_line(out['road'])}; "
-          f"{len(out['seeds'])} seed(s) x {out['duration']:g} s, first {out['warmup']:g} s "
-          "left out")
+          + ("1 run" if out["input"] != "random" else f"{len(out['seeds'])} seed(s)")
+          + f" x {out['duration']:g} s, first {out['warmup']:g} s left out")
     p = out["parameters"]
     print("  body: " + ", ".join(f"{k} {p[k]:g}" for k in ("ms", "Ix", "Iy", "a", "b",
                                                          "track_front", "track_rear") if k in p)

@@ -185,3 +185,19 @@ def test_mujoco_runs_a_strut_without_a_controlled_damper():
     fast = engine.simulate("series", None, "passive", [0], 0.5)
     mj = mjengine.simulate("series", None, "passive", [0], 0.5)
     np.testing.assert_allclose(mj.J[0], fast.J[0], rtol=1e-9)   # the engines agree: 1e-9
+
+
+def test_a_bump_run_names_the_bump_and_takes_no_random_road_options():
+    # an audit of issue 23's surfaces: the output named the random road's Gq and printed
+    # its linear reference beside the bump result, and --seeds was accepted and ignored
+    out = run("vehicle", "half", "--bump", "0.05", "--duration", "3", "--warmup", "0", "--json")
+    assert out.returncode == 0, out.stderr
+    res = json.loads(out.stdout)
+    assert res["road"] == {"kind": "bump", "height": 0.05, "length": 5.0, "start_s": 1.0,
+                           "speed": 20.0}
+    assert res["linear_fixed_dampers"]["rms"] is None
+    for extra in (("--seeds", "3"), ("--grade", "B"), ("--gq", "1e-5")):
+        bad = run("vehicle", "half", "--bump", "0.05", "--duration", "3", "--warmup", "0", *extra)
+        assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1, extra
+    text = run("vehicle", "half", "--bump", "0.05", "--duration", "3", "--warmup", "0").stdout
+    assert "half-cosine bump of 0.05 m" in text and "1 run" in text and "Gq" not in text

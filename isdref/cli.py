@@ -139,21 +139,22 @@ def _layout(args, required=True):
     return registry.resolve(args.structure, args.network, args.controlled)
 
 
+def _refuse(args, names, why, only):
+    """One line if any option of `names` was given: they apply to `only`, not here (`why`)."""
+    given = [f"--{n.replace('_', '-')}" for n in names if getattr(args, n, None) is not None]
+    if given:
+        raise IsdrefError(f"{why}; {', '.join(given)}: for {only} only")
+
+
 def _road(args):
     """The random road of --road, --grade, --gq and --speed, or the measured road of
     --road-file (which takes none of the first three)."""
     if getattr(args, "road_file", None) is None:
-        given = [f for f, n in (("--track", "track"), ("--road-start", "road_start"))
-                 if getattr(args, n, None) is not None]
-        if given:
-            raise IsdrefError(f"{', '.join(given)}: for a measured road (--road-file) only")
+        _refuse(args, ("track", "road_start"), "the road is random", "--road-file")
         return Road(grade=args.grade or "C", speed=args.speed, gq=args.gq,
                     kind=args.road or "filtered")
     from . import roadprofile
-    given = [f"--{n}" for n in ("road", "grade", "gq") if getattr(args, n) is not None]
-    if given:
-        raise IsdrefError(f"--road-file is a measured road; {', '.join(given)} apply to a random "
-                          "road only")
+    _refuse(args, ("road", "grade", "gq"), "--road-file is a measured road", "a random road")
     if args.seeds is not None:
         raise IsdrefError("--road-file is one road path: --seeds does not apply")
     track = _track(args.track or "0")
@@ -353,10 +354,8 @@ def _cmd_nonlinear(args):
         res = nonlinear.lag_study(seeds=args.seeds, duration=args.duration, dt=args.dt,
                                   road=_road(args), warmup=args.warmup)
     else:
-        given = [f"--{n}" for n in ("road", "grade", "gq") if getattr(args, n) is not None]
-        if given:
-            raise IsdrefError(f"the liftoff study runs grades A-H of eq. 14's road; "
-                              f"{', '.join(given)}: for the lag study only")
+        _refuse(args, ("road", "grade", "gq"), "the liftoff study runs grades A-H of eq. 14's "
+                "road", "the lag study")
         res = nonlinear.liftoff_study(seeds=args.seeds, duration=args.duration, dt=args.dt,
                                       speed=args.speed, warmup=args.warmup)
     print(strictjson.dumps(res.to_dict()) if args.json else res.to_text())
@@ -428,10 +427,8 @@ def _cmd_vehicle(args):
     if measured and bump:
         raise IsdrefError("--bump and --road-file are two roads: give one")
     if bump:
-        given = [f"--{n}" for n in ("road", "grade", "gq", "seeds") if getattr(args, n) is not None]
-        if given:
-            raise IsdrefError(f"--bump is one deterministic road; {', '.join(given)}: for a "
-                              "random road only")
+        _refuse(args, ("road", "grade", "gq", "seeds"), "--bump is one deterministic road",
+                "a random road")
     if not measured:
         vehiclelinear.check_road(road)
     seeds = list(range(args.seeds)) if args.seeds is not None else [args.seed]

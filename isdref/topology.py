@@ -732,10 +732,14 @@ def client(scheduler=None, workers=None):
 
     from distributed import Client, LocalCluster
     if scheduler in (None, "local"):
+        # Logs below CRITICAL silenced: every failure of a task reaches this process
+        # through its future and is reported there in one line, while a worker still
+        # heartbeating as the scheduler shuts down (after Ctrl-C, on a loaded machine)
+        # would log an ERROR with a traceback.
         with _workers_ignore_sigint():
             cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1,
                                    threads_per_worker=1, processes=True, dashboard_address=":0",
-                                   silence_logs=logging.ERROR)
+                                   silence_logs=logging.CRITICAL)
         with cluster, Client(cluster) as c:
             yield c
         return

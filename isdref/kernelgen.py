@@ -18,6 +18,13 @@ for bit. The kernel releases the GIL; the engine splits a batch's runs over thre
 (a numba ``parallel`` kernel would take four times as long to compile, per pattern).
 The law is :func:`isdref.controllers.command` and the metrics are
 :func:`isdref.engine._sample`: written once, called from the generated code.
+
+The half and full cars' kernel (:func:`vehicle_kernel`) is generated the same way, once
+per vehicle structure (its nonzero coefficients and wheel tracks; the law, S1's loop
+and the update are run-time arguments, so that one compiled kernel serves them all): the
+right-hand side and every corner's law as straight-line code over the nonzero
+coefficients, each sum in the order of :func:`isdref.vehiclesim.corner_commands`, which
+MuJoCo's callback calls, so the two give the same commands bit for bit.
 """
 from __future__ import annotations
 
@@ -26,6 +33,8 @@ import importlib.util
 import os
 import re
 import sys
+
+import numpy as np
 
 from . import _jit
 from .controllers import ALPHA, C_FIXED, CMAX, CMIN, F_MAX, N_SLOTS, TAU, V_TOL
@@ -246,17 +255,197 @@ def kernel(pattern, law, lag=False, limit=False, liftoff=False, stops=False):
                  pattern["n"] + lag > _MAX_STATE_ARGS, lag, limit, liftoff, stops))
     key = hashlib.sha256(text.encode()).hexdigest()[:16]
     if key not in _LOADED:
-        folder = _jit.build_dir() / "kernels"
-        folder.mkdir(exist_ok=True)
-        path = folder / f"k_{key}.py"
-        source = _source(key, pattern, law, lag, limit, liftoff, stops)
-        if path.is_symlink() or not path.is_file() or path.read_text() != source:
-            tmp = path.with_suffix(f".{os.getpid()}.tmp")
-            tmp.write_text(source)
-            os.replace(tmp, path)                           # atomic: concurrent writers agree
-        spec = importlib.util.spec_from_file_location(f"isdref_kernel_{key}", path)
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[spec.name] = module
-        spec.loader.exec_module(module)
-        _LOADED[key] = module.run_chunk
+        _LOADED[key] = _load(key, _source(key, pattern, law, lag, limit, liftoff, stops),
+                             "run_chunk")
+    return _LOADED[key]
+
+
+def _load(key, source, name):
+    """Write `source` as ``<build>/kernels/k_<key>.py`` (atomically, unless it is there
+    already, a regular file with this text) and import `name` from it."""
+    folder = _jit.build_dir() / "kernels"
+    folder.mkdir(exist_ok=True)
+    path = folder / f"k_{key}.py"
+    if path.is_symlink() or not path.is_file() or path.read_text() != source:
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(source)
+        os.replace(tmp, path)                           # atomic: concurrent writers agree
+    spec = importlib.util.spec_from_file_location(f"isdref_kernel_{key}", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return getattr(module, name)
+
+
+# --- vehicles: any number of corners --------------------------------------------------------
+
+_VEHICLE_TEMPLATE = '''"""isdref generated vehicle kernel (isdref.kernelgen); pattern {key}."""
+from isdref._jit import njit
+from isdref.vehiclesim import BLOW_UP, _interp, corner_law
+
+
+@njit(cache=True)
+def _rhs(p, law, lagged, hold, held, cl, z, x):
+    """x' = A x + B [z_r; u] with u_i = c_i v_i, and every corner's command c_i
+    (isdref.vehiclesim.corner_commands, the same arithmetic); returns (dx..., c...)."""
+    {xs}, = x
+    {zs}, = z
+    {cls}, = cl
+{rhs}
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def run_batch(v, paths, X0, C0, dt, n_steps, law, lagged, per_step, rec_x, rec_z, rec_c, fail,
+              r_start, r_stop):
+    """RK4 of runs r_start .. r_stop - 1 (run r: values v[r], paths[r]), recording the
+    state, the corner inputs and the commands at the start of every step; the law, S1's
+    loop and the update as in isdref.vehiclesim.Setup. Releases the GIL: threads share a
+    batch by splitting its runs."""
+    h = 0.5 * dt
+    g = dt / 6.0
+    for r in range(r_start, r_stop):
+        p = v[r]
+        P = paths[r]
+        x = ({x0},)
+        cl = ({c0},)
+        for k in range(n_steps):
+            z = ({z_0},)
+            {a}, {cs}, = _rhs(p, law, lagged, False, cl, cl, z, x)
+            {rec}
+            c1 = ({cs},)
+            z = ({z_h},)
+            {b}, {cls}, = _rhs(p, law, lagged, per_step, c1, c1, z, ({x_a},))
+            {e}, {cls}, = _rhs(p, law, lagged, per_step, c1, ({cls},), z, ({x_b},))
+            z = ({z_1},)
+            {f}, {cls}, = _rhs(p, law, lagged, per_step, c1, ({cls},), z, ({x_e},))
+            cl = ({cls},)
+            x = ({update},)
+            if not ({alive}):
+                fail[r] = k
+                break
+'''
+
+
+def vehicle_layout(nonzero, n, nc, tracks):
+    """The pattern of a vehicle batch: which coefficients its value table holds.
+
+    Parameters
+    ----------
+    nonzero : dict
+        ``A`` (n, n), ``B`` (n, 2 nc), ``Cm`` (nc, N_ROWS, n), ``Dm`` (nc, N_ROWS, 2 nc):
+        boolean masks of the coefficients that are nonzero in some run of the batch
+        (:meth:`isdref.vehicle.VehicleModel.corner_rows`).
+    n, nc : int
+        States and corners.
+    tracks : sequence of int
+        Each corner's wheel track.
+
+    Returns
+    -------
+    dict
+        ``keys``: per row of the value table, the coefficient it holds: ``('A', j, m)``,
+        ``('B', j, col)``, ``('Cm', i, row, j)``, ``('Dm', i, row, col)``, ``('shift', i)``
+        or ``('cp', i, slot)``; and the structure (``n``, ``nc``, ``tracks``).
+    """
+    from .quartercar import BODY_ACC, F_REST, TRAVEL, V, VS, VU
+    keys = [("A",) + tuple(map(int, jm)) for jm in np.argwhere(nonzero["A"])]
+    keys += [("B",) + tuple(map(int, jc)) for jc in np.argwhere(nonzero["B"])]
+    for i in range(nc):
+        keys += [("Cm", i, int(row), int(j)) for row in (V, BODY_ACC, F_REST, TRAVEL, VS, VU)
+                 for j in np.flatnonzero(nonzero["Cm"][i, row])]
+        keys += [("Dm", i, int(row), int(col)) for row in (BODY_ACC, F_REST)
+                 for col in np.flatnonzero(nonzero["Dm"][i, row])]
+        keys += [("shift", i)] + [("cp", i, s) for s in (CMIN, CMAX, C_FIXED, V_TOL, ALPHA)]
+    return {"keys": keys, "n": int(n), "nc": int(nc), "tracks": [int(t) for t in tracks]}
+
+
+def _sum(terms):
+    """Left to right, as the loops of isdref.vehiclesim sum them; 0.0 when empty."""
+    return " + ".join(terms) if terms else "0.0"
+
+
+def _vehicle_rhs(pattern):
+    """_rhs's body: the corner laws of isdref.vehiclesim.corner_commands and the
+    right-hand side of its loop, straight-line over the nonzero coefficients, every sum
+    in that loop's order (so that the results are the same, bit for bit)."""
+    from .quartercar import BODY_ACC, F_REST, TRAVEL, V, VS, VU
+    n, nc = pattern["n"], pattern["nc"]
+    at = {k: i for i, k in enumerate(pattern["keys"])}
+
+    def dot(i, row, var, count, offset=0):
+        return _sum([f"p[{at[('Cm' if var == 'x' else 'Dm', i, row, offset + j)]}] * {var}{j}"
+                     for j in range(count)
+                     if ("Cm" if var == "x" else "Dm", i, row, offset + j) in at])
+
+    lines = [f"    v{i} = {dot(i, V, 'x', n)}" for i in range(nc)]
+    lines += ["    if hold:"] + [f"        c{i} = held[{i}]" for i in range(nc)] + ["    else:"]
+    lines += [f"        u{j} = cl{j} * v{j}" for j in range(nc)]
+    for i in range(nc):
+        acc = [f"({dot(i, BODY_ACC, 'x', n)})", f"({dot(i, BODY_ACC, 'z', nc)})"]
+        acc += [f"p[{at[('Dm', i, BODY_ACC, nc + j)]}] * u{j}" for j in range(nc)
+                if ("Dm", i, BODY_ACC, nc + j) in at]
+        f0 = [f"({dot(i, F_REST, 'x', n)})", f"({dot(i, F_REST, 'z', nc)})"]
+
+        def f0_sum(lagged):        # the corner's own force solved exactly unless lagged
+            return _sum(f0 + [f"p[{at[('Dm', i, F_REST, nc + j)]}] * u{j}" for j in range(nc)
+                              if ("Dm", i, F_REST, nc + j) in at and (j != i or lagged)])
+        own = ("Dm", i, F_REST, nc + i)
+        cp = ", ".join(f"p[{at[('cp', i, s)]}]" for s in (CMIN, CMAX, C_FIXED, V_TOL, ALPHA))
+        lines += [f"        acc = {_sum(acc)}", "        if lagged:",
+                  f"            f0 = {f0_sum(True)}", "            slope = 1.0", "        else:",
+                  f"            f0 = {f0_sum(False)}",
+                  f"            slope = {f'1.0 + p[{at[own]}]' if own in at else '1.0'}",
+                  f"        c{i} = corner_law(law, {cp}, {dot(i, TRAVEL, 'x', n)}, "
+                  f"v{i}, {dot(i, VS, 'x', n)}, {dot(i, VU, 'x', n)}, f0, slope, acc)"]
+    for j in range(n):
+        terms = [f"p[{at[('A', j, m)]}] * x{m}" for m in range(n) if ("A", j, m) in at]
+        for i in range(nc):
+            road, damper = ("B", j, i), ("B", j, nc + i)
+            part = ([f"p[{at[road]}] * z{i}"] if road in at else []) + \
+                   ([f"p[{at[damper]}] * c{i} * v{i}"] if damper in at else [])
+            if part:
+                terms.append(f"({' + '.join(part)})")
+        lines.append(f"    d{j} = {_sum(terms)}")
+    lines.append("    return " + ", ".join([f"d{j}" for j in range(n)]
+                                          + [f"c{i}" for i in range(nc)]))
+    return "\n".join(lines)
+
+
+def _vehicle_source(key, pattern):
+    """The vehicle kernel's source (see :func:`vehicle_kernel`)."""
+    n, nc, tracks = pattern["n"], pattern["nc"], pattern["tracks"]
+    at = {k: i for i, k in enumerate(pattern["keys"])}
+
+    def names(prefix, count):
+        return ", ".join(f"{prefix}{i}" for i in range(count))
+
+    def road(h):                    # the sample index of the stage, as vehiclesim's loop
+        return ", ".join(f"_interp(P, {tracks[i]}, k + {h} + p[{at[('shift', i)]}])"
+                         for i in range(nc))
+
+    rec = "\n            ".join([f"rec_x[r, k, {j}] = x[{j}]" for j in range(n)]
+                                  + [f"rec_z[r, k, {i}] = z[{i}]" for i in range(nc)]
+                                  + [f"rec_c[r, k, {i}] = c{i}" for i in range(nc)])
+    return _VEHICLE_TEMPLATE.format(
+        key=key, rhs=_vehicle_rhs(pattern),
+        xs=names("x", n), zs=names("z", nc), cls=names("cl", nc), cs=names("c", nc),
+        x0=", ".join(f"X0[r, {j}]" for j in range(n)),
+        c0=", ".join(f"C0[r, {i}]" for i in range(nc)),
+        z_0=road("0.0"), z_h=road("0.5"), z_1=road("1.0"),
+        a=names("a", n), b=names("b", n), e=names("e", n), f=names("f", n),
+        rec=rec,
+        x_a=", ".join(f"x[{j}] + h * a{j}" for j in range(n)),
+        x_b=", ".join(f"x[{j}] + h * b{j}" for j in range(n)),
+        x_e=", ".join(f"x[{j}] + dt * e{j}" for j in range(n)),
+        update=", ".join(f"x[{j}] + g * (a{j} + 2.0 * b{j} + 2.0 * e{j} + f{j})"
+                         for j in range(n)),
+        alive=" and ".join(f"abs(x[{j}]) < BLOW_UP" for j in range(n)))
+
+
+def vehicle_kernel(pattern):
+    """The compiled ``run_batch`` of a vehicle pattern (:func:`vehicle_layout`), generated,
+    written and imported once."""
+    key = "v" + hashlib.sha256(repr(pattern).encode()).hexdigest()[:16]
+    if key not in _LOADED:
+        _LOADED[key] = _load(key, _vehicle_source(key, pattern), "run_batch")
     return _LOADED[key]

@@ -1,5 +1,5 @@
-"""Semi-active half and full cars in two engines -- a compiled RK4 path and MuJoCo --
-with one corner-law code, one road, one output map and one set of metrics.
+"""Semi-active half and full cars in two engines -- a generated compiled RK4 kernel and
+MuJoCo -- with one corner-law code, one road, one output map and one set of metrics.
 
 Time discretization (as the quarter car's, :mod:`isdref.engine`): classical RK4 with
 step dt; every corner's road input is the track's sample path at its own time
@@ -15,7 +15,11 @@ relative, body-point and wheel velocities, the rest of its strut's force f_rest 
 the body-point acceleration). f_rest depends on the damper forces when an inerter
 couples body and wheel directly: the corner's own force is solved exactly (the
 slope of eq. 12, as on the quarter car), the other corners' forces enter at their
-last commands. Both engines call this one function.
+last commands. MuJoCo's callback calls this function; the fast engine's kernel
+(:func:`isdref.kernelgen.vehicle_kernel`, straight-line code over the vehicle's nonzero
+coefficients, generated once per structure) evaluates the same sums in the same order,
+so its commands equal this function's bit for bit (tests), and runs are batched over
+parameter sets x seeds (:func:`simulate_batch`).
 
 Outputs (:meth:`isdref.vehicle.VehicleModel.closed`) are computed from each
 engine's state at the start of every step through the same linear output map, so
@@ -32,7 +36,7 @@ import numpy as np
 from mujoco import rollout
 
 from ._jit import njit
-from . import controllers, guards, iso2631, mjengine, vehiclelinear, vehiclemjcf
+from . import controllers, guards, iso2631, kernelgen, mjengine, vehiclelinear, vehiclemjcf
 from .controllers import ALPHA, C_FIXED, CMAX, CMIN, N_SLOTS, V_TOL
 from .quartercar import BODY_ACC, F_REST, N_ROWS, TRAVEL, V, VS, VU
 from .errors import IsdrefError, NumericalError
@@ -40,7 +44,6 @@ from .roadprofile import MeasuredRoad
 from .vehicle import TRACKS, VehicleModel, build, bump, delay_samples, track_paths
 from .vehiclelinear import weighted_outputs
 
-_STAGE_H = (0.0, 0.5, 0.5, 1.0)
 BLOW_UP = 1e3          # |state| above this (m, m/s, rad) counts as a blown-up run
 
 
@@ -183,6 +186,14 @@ def _dot(M, i, r, x, o=0):
 
 
 @njit(cache=True)
+def corner_law(law, cmin, cmax, c_fixed, v_tol, alpha, x, v, vs, vu, f0, slope, acc):
+    """:func:`isdref.controllers.command`, compiled once: the generated kernels call it at
+    every corner and stage (inlined there, a full car would take a minute to compile)."""
+    return controllers.command(law, cmin, cmax, c_fixed, v_tol, alpha, x, v, vs, vu, f0, slope,
+                               acc)
+
+
+@njit(cache=True)
 def corner_commands(Cm, Dm, x, zr, c_last, law, cp, lagged, c_out, v_out):
     """Every corner's damping command (N s/m) from the state x and the corner inputs zr
     (module docstring); writes c_out and the relative velocities v_out (m/s)."""
@@ -202,54 +213,6 @@ def corner_commands(Cm, Dm, x, zr, c_last, law, cp, lagged, c_out, v_out):
                                        cp[i, V_TOL], cp[i, ALPHA], _dot(Cm, i, TRAVEL, x),
                                        v_out[i], _dot(Cm, i, VS, x), _dot(Cm, i, VU, x), f0,
                                        slope, acc)
-
-
-@njit(cache=True)
-def _rk4(A, B, Cm, Dm, paths, track, shift, dt, n_steps, law, cp, lagged, per_step, x0,
-         c0, rec_x, rec_z, rec_c):
-    """RK4 of x' = A x + B [z_r; u], u_i = c_i v_i, the corner laws at every stage;
-    records the state, the corner inputs and the commands at the start of every step.
-    Returns the step at which the run blew up (-1: it did not)."""
-    n, nc = x0.shape[0], track.shape[0]
-    x = x0.copy()
-    xs = np.empty(n)
-    zr, c, c_last, v, c1 = np.empty(nc), np.empty(nc), c0.copy(), np.empty(nc), np.empty(nc)
-    kk = np.empty((4, n))
-    for k in range(n_steps):
-        for s in range(4):
-            h = 0.0 if s == 0 else (0.5 if s < 3 else 1.0)
-            for j in range(n):
-                xs[j] = x[j] if s == 0 else x[j] + h * dt * kk[s - 1, j]
-            for i in range(nc):
-                zr[i] = _interp(paths, track[i], k + h + shift[i])
-            if per_step and s > 0:
-                for i in range(nc):
-                    s_v = 0.0
-                    for j in range(n):
-                        s_v += Cm[i, V, j] * xs[j]
-                    v[i], c[i] = s_v, c1[i]
-            else:
-                corner_commands(Cm, Dm, xs, zr, c_last, law, cp, lagged, c, v)
-            for j in range(n):
-                s_a = 0.0
-                for m in range(n):
-                    s_a += A[j, m] * xs[m]
-                for i in range(nc):
-                    s_a += B[j, i] * zr[i] + B[j, nc + i] * c[i] * v[i]
-                kk[s, j] = s_a
-            if s == 0:
-                rec_x[k] = xs
-                rec_z[k] = zr
-                rec_c[k] = c
-                c1[:] = c
-            c_last[:] = c
-        big = 0.0
-        for j in range(n):
-            x[j] += dt / 6.0 * (kk[0, j] + 2.0 * kk[1, j] + 2.0 * kk[2, j] + kk[3, j])
-            big = max(big, abs(x[j]))
-        if not big < BLOW_UP:
-            return k
-    return -1
 
 
 def initial_state(su, paths):
@@ -304,7 +267,7 @@ class Run:
 
 
 def simulate(su, paths):
-    """The compiled RK4 path on given track paths.
+    """The compiled RK4 path on given track paths (one run of :func:`simulate_batch`).
 
     Parameters
     ----------
@@ -315,19 +278,79 @@ def simulate(su, paths):
     -------
     Run
     """
-    paths = np.ascontiguousarray(paths, dtype=float)
-    n_steps = paths.shape[1] - su.pre - 1
-    x0, _ = initial_state(su, paths)
-    r = su.model.real
-    n, nc = r.n, len(su.track)
-    rec_x, rec_z, rec_c = np.empty((n_steps, n)), np.empty((n_steps, nc)), np.empty((n_steps, nc))
-    blown = _rk4(r.A, r.B, su.Cm, su.Dm, paths, su.track, _shift(su), su.dt, n_steps,
-                 controllers.LAWS.index(su.law), su.cp, su.lagged, su.per_step, x0,
-                 _initial_commands(su), rec_x, rec_z, rec_c)
-    if blown >= 0:
-        raise NumericalError(f"the vehicle blew up at t = {blown * su.dt:g} s (|state| > "
+    return simulate_batch([su], [paths])[0]
+
+
+def simulate_batch(setups, paths):
+    """Runs of the generated kernel (:func:`isdref.kernelgen.vehicle_kernel`): run r is
+    setups[r] on paths[r], parameter sets x seeds as the caller lays them out. Every
+    run is integrated by the same arithmetic whatever the batch around it, so results
+    do not depend on batching or threading, bit for bit.
+
+    Parameters
+    ----------
+    setups : sequence of Setup
+        One structure (states, corners, tracks), law and step; values may differ.
+    paths : sequence of ndarray, (tracks, pre + N + 1)
+        One shape for every run.
+
+    Returns
+    -------
+    list of Run
+
+    Raises
+    ------
+    NumericalError
+        When a run blows up (abs(state) above BLOW_UP, or not finite).
+    """
+    from .engine import THREADS, _pool
+    setups = list(setups)
+    paths = np.ascontiguousarray(np.array([np.asarray(p, dtype=float) for p in paths]))
+    su0 = setups[0]
+    if len(paths) != len(setups) or any(_structure(su) != _structure(su0) for su in setups):
+        raise IsdrefError("a vehicle batch takes one path per setup, every setup of one "
+                          "structure, law and step")
+    n, nc, R = su0.model.real.n, len(su0.track), len(setups)
+    n_steps = paths.shape[2] - su0.pre - 1
+    pattern, values = _table(setups)
+    run_batch = kernelgen.vehicle_kernel(pattern)
+    X0 = np.array([initial_state(su, p)[0] for su, p in zip(setups, paths)])
+    C0 = np.array([_initial_commands(su) for su in setups])
+    rec_x, rec_z, rec_c = (np.empty((R, n_steps, m)) for m in (n, nc, nc))
+    fail = np.full(R, -1, dtype=np.int64)
+    cuts = np.linspace(0, R, min(THREADS, R) + 1).astype(int)
+    law = controllers.LAWS.index(su0.law)
+    list(_pool().map(lambda i: run_batch(values, paths, X0, C0, su0.dt, n_steps, law, su0.lagged,
+                                         su0.per_step, rec_x, rec_z, rec_c, fail, cuts[i],
+                                         cuts[i + 1]), range(len(cuts) - 1)))
+    blown = fail[fail >= 0]
+    if blown.size:
+        raise NumericalError(f"the vehicle blew up at t = {blown.min() * su0.dt:g} s (|state| > "
                              f"{BLOW_UP:g}): the step or the law is unstable")
-    return Run(su, rec_x, rec_z, rec_c)
+    return [Run(su, rec_x[r], rec_z[r], rec_c[r]) for r, su in enumerate(setups)]
+
+
+def _structure(su):
+    """What a batch's runs must share: states, corners and their tracks, law, step."""
+    return (su.model.real.n, tuple(su.track), su.law, su.lagged, su.per_step, su.dt, su.pre)
+
+
+def _coefficients(su):
+    """The arrays a run's kernel reads its coefficients from, by the names of
+    :func:`isdref.kernelgen.vehicle_layout`."""
+    return {"A": su.model.real.A, "B": su.model.real.B, "Cm": su.Cm, "Dm": su.Dm,
+            "shift": _shift(su), "cp": su.cp}
+
+
+def _table(setups):
+    """The batch's kernel pattern (the union of its runs' nonzeros) and its value table,
+    one row per run."""
+    arrays = [_coefficients(su) for su in setups]
+    nonzero = {k: np.any([a[k] != 0 for a in arrays], axis=0) for k in ("A", "B", "Cm", "Dm")}
+    su = setups[0]
+    pattern = kernelgen.vehicle_layout(nonzero, su.model.real.n, len(su.track), su.track)
+    values = np.array([[a[key[0]][key[1:]] for key in pattern["keys"]] for a in arrays])
+    return pattern, np.ascontiguousarray(values, dtype=float)
 
 
 # --- MuJoCo ---------------------------------------------------------------------------------
@@ -601,10 +624,21 @@ def evaluate(model, law="passive", road=None, seeds=(0,), duration=100.0, warmup
         raise IsdrefError(f"a measured road is one path: give one seed (it only labels the "
                           f"run), not {len(seeds)}")
     su = setup(model, law, road.speed, dt, **options)
-    runner = MujocoVehicle(su).run if engine == "mujoco" else (lambda p: simulate(su, p))
     n_steps = int(round(duration / dt))
-    per_seed = [metrics(runner(road_paths(model, road, n_steps, dt, s, tracks)), warmup)
-                for s in seeds]
+    per_seed = []
+    if engine == "mujoco":
+        mj = MujocoVehicle(su)
+        for s in seeds:
+            per_seed.append(metrics(mj.run(road_paths(model, road, n_steps, dt, s, tracks)),
+                                    warmup))
+    else:
+        from .engine import THREADS
+        for k in range(0, len(seeds), THREADS):          # a batch per thread count: memory
+            group = seeds[k:k + THREADS]
+            runs = simulate_batch([su] * len(group),
+                                  [road_paths(model, road, n_steps, dt, s, tracks)
+                                   for s in group])
+            per_seed += [metrics(run, warmup) for run in runs]
     return _aggregate(model, per_seed, list(seeds))
 
 

@@ -53,9 +53,9 @@ def test_kernels_and_numba_caches_live_in_the_build_folder():
     assert build.name == f"build-{_jit.digest()}"
     assert any((build / "kernels").glob("k_*.py"))
     assert Path(engine._sample._cache._cache_path).is_relative_to(build / "numba")
-    assert all(Path(m.run_chunk._cache._cache_path).is_relative_to(build / "numba")
-               for m in [sys.modules[n] for n in sys.modules if n.startswith("isdref_kernel_")])
-    assert kernelgen._LOADED
+    assert kernelgen._LOADED                       # quarter-car and vehicle kernels alike
+    assert all(Path(k._cache._cache_path).is_relative_to(build / "numba")
+               for k in kernelgen._LOADED.values())
 
 
 _PROBE = ("from isdref import engine; "

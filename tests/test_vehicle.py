@@ -360,6 +360,47 @@ def test_same_seed_same_numbers():
     assert runs[0] == runs[1]
 
 
+@pytest.mark.parametrize("strut, s1_loop", [("S4", "exact"), ("S1", "exact"),
+                                             ("S1", "lagged")])
+def test_generated_kernel_commands_are_the_corner_law_function(strut, s1_loop):
+    # the fast engine's generated kernel writes every corner's law as straight-line code;
+    # MuJoCo's callback calls vehiclesim.corner_commands. With the law once per step, the
+    # command recorded at step k is corner_commands on the recorded state and inputs with
+    # the commands of step k - 1: equal bit for bit (S1: an inerter couples body and wheel
+    # directly, so each corner's own force is solved exactly or taken at its last command)
+    model = vehicle.build(vehiclemjcf.example("wang2024_full", strut))
+    su = vehiclesim.setup(model, "pdd", ROAD.speed, update="step", s1_loop=s1_loop)
+    run = vehiclesim.simulate(su, vehiclesim.road_paths(model, ROAD, 600, 1e-3, 4))
+    c, v = np.empty(model.nc), np.empty(model.nc)
+    law = vehiclesim.controllers.LAWS.index("pdd")
+    switching = 0
+    for k in range(1, 600):
+        vehiclesim.corner_commands(su.Cm, su.Dm, run.x[k], run.zr[k], run.c[k - 1], law, su.cp,
+                                   s1_loop == "lagged", c, v)
+        assert np.array_equal(c, run.c[k]), k
+        switching += np.any(run.c[k] != run.c[k - 1])
+    assert switching > 100                     # the law acts: the check is not vacuous
+
+
+def test_a_vehicle_batch_gives_every_run_as_alone():
+    # parameter sets x seeds in one call of the generated kernel, over threads: each run
+    # equals the same run alone, bit for bit
+    import dataclasses
+    model = vehicle.build(vehiclemjcf.example("wang2024_half", "S4"))
+    su = vehiclesim.setup(model, "pdd", ROAD.speed)
+    soft = dataclasses.replace(su, cp=su.cp * np.array([1.0, 0.5, 1, 1, 1, 1, 1]))
+    paths = [vehiclesim.road_paths(model, ROAD, 1500, 1e-3, s) for s in (1, 2)]
+    setups = [su, su, soft, soft]
+    batch = vehiclesim.simulate_batch(setups, paths + paths)
+    for run, s, p in zip(batch, setups, paths + paths):
+        alone = vehiclesim.simulate(s, p)
+        assert np.array_equal(run.x, alone.x) and np.array_equal(run.c, alone.c)
+    assert not np.array_equal(batch[0].x, batch[2].x)     # the values reach the kernel
+    with pytest.raises(IsdrefError, match="one structure"):
+        vehiclesim.simulate_batch([su, vehiclesim.setup(model, "skyhook", ROAD.speed)],
+                                  paths)
+
+
 def test_a_step_beyond_rk4_accuracy_is_refused():
     with pytest.raises(IsdrefError, match="step"):
         vehiclesim.setup(vehicle.build("wang2024_full"), "passive", 20.0, dt=0.02)

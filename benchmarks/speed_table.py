@@ -59,8 +59,16 @@ def table(e, m, v, t):
         ("... the same model without callback (MuJoCo's own cost)",
          f"{rate(v['steps_per_s_no_callback'])} steps/s: the callback costs "
          f"{v['callback_cost_ratio']:g}x"),
-        ("compiled RK4 path, the same full car and road",
-         f"{rate(v['fast_steps_per_s'])} steps/s ({v['fast_vs_mujoco_callback']:g}x MuJoCo's)"),
+        ("... the same, the law in the native (compiled) callback",
+         f"{rate(v['steps_per_s_pdd_native'])} steps/s: the callback costs "
+         f"{v['native_cost_ratio']:g}x"),
+        (f"... one rollout per thread ({v['threads']} threads, native callback)",
+         f"{rate(v['car_steps_per_s_threads'])} car-steps/s"),
+        ("generated compiled RK4 kernel, the same full car and road",
+         f"{rate(v['fast_steps_per_s'])} steps/s ({v['fast_vs_mujoco_callback']:g}x MuJoCo's "
+         "Python route)"),
+        (f"... a batch of one run per thread ({v['threads']} threads)",
+         f"{rate(v['fast_run_steps_per_s_batch'])} run-steps/s"),
     ]
     rows += topology_rows(t)
     lines = ["| | value |", "|---|---|"] + [f"| {a} | {b} |" for a, b in rows]

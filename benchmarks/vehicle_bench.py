@@ -5,9 +5,10 @@ machines are shared and noisy).
 
 Prints one JSON object: RK4 steps per second of the full car with S4 at every corner
 (wang2024_full, 11 joints) with the PDD law at every corner through MuJoCo's control
-callback (target 2e4), of the same model without any callback (MuJoCo's own cost, the
-baseline in this process) and of the compiled engine on the same road. Medians of
-``--repeats`` runs, with min and max.
+callback, Python route (target 2e4) and native route, of the same model without any
+callback (MuJoCo's own cost, the baseline in this process), car-steps per second of
+one rollout per thread (native), and of the compiled engine on the same road, one run
+and a batch of one run per thread. Medians of ``--repeats`` runs, with min and max.
 """
 import argparse
 import json
@@ -17,7 +18,7 @@ import numpy as np
 from mujoco import rollout
 from timing import stats, timed
 
-from isdref import mjengine, vehicle, vehiclemjcf, vehiclesim
+from isdref import engine, mjengine, vehicle, vehiclemjcf, vehiclesim
 from isdref.road import Road
 
 
@@ -44,17 +45,27 @@ def main():
         with mjengine.control_callback(None):
             rollout.rollout(m, data, state[None], nstep=a.steps)
 
-    cb = [a.steps / timed(lambda: mjv.run(paths)) for _ in range(a.repeats)]
+    T = engine.THREADS
+    cb = [a.steps / timed(lambda: mjv.run(paths, native=False)) for _ in range(a.repeats)]
+    native = [a.steps / timed(lambda: mjv.run(paths, native=True)) for _ in range(a.repeats)]
+    threads = [T * a.steps / timed(lambda: mjv.run_many([paths] * T, threads=T))
+               for _ in range(a.repeats)]
     no_cb = [a.steps / timed(bare) for _ in range(a.repeats)]
     fast = [a.steps / timed(lambda: vehiclesim.simulate(su, paths)) for _ in range(a.repeats)]
+    batch = [T * a.steps / timed(lambda: vehiclesim.simulate_batch([su] * T, [paths] * T))
+             for _ in range(a.repeats)]
     out = {"model": "wang2024_full, S4 at every corner, PDD at every corner, RK4, dt = 1e-3 s",
            "joints": int(m.nq),
            "steps_per_s_pdd_callback": stats(cb),
            "steps_per_s_no_callback": stats(no_cb),
            "callback_cost_ratio": round(float(np.median(no_cb) / np.median(cb)), 2),
+           "steps_per_s_pdd_native": stats(native),
+           "native_cost_ratio": round(float(np.median(no_cb) / np.median(native)), 2),
+           "car_steps_per_s_threads": stats(threads),
            "fast_steps_per_s": stats(fast),
+           "fast_run_steps_per_s_batch": stats(batch),
            "fast_vs_mujoco_callback": round(float(np.median(fast) / np.median(cb)), 1),
-           "repeats": a.repeats, "steps": a.steps}
+           "repeats": a.repeats, "steps": a.steps, "threads": T}
     print(json.dumps(out, indent=2))
 
 

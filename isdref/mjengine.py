@@ -320,7 +320,7 @@ def native_available():
     return _read_fields(d._address) == tuple(want[name] for name in _FIELDS)
 
 
-def _rollout(model, datas, controls, states, nstep, native=None):
+def _rollout(model, datas, controls, states, nstep, native=None, callback=None):
     """Step each rollout's cars `nstep` times from `state` with their control callback.
 
     Parameters
@@ -334,6 +334,9 @@ def _rollout(model, datas, controls, states, nstep, native=None):
         Each rollout's initial full physics state.
     native : bool, optional
         The native route (default: where :func:`native_available`).
+    callback : ctypes function, optional
+        The native callback (default: the quarter cars', :func:`_native_control`); each
+        control's ``userdata(model)`` points it at that rollout's arrays.
 
     Returns
     -------
@@ -347,7 +350,7 @@ def _rollout(model, datas, controls, states, nstep, native=None):
         with control_callback(controls[0]):
             return rollout.rollout(model, datas[0], states, nstep=nstep)[1]
     slots = np.array([c.userdata(model) for c in controls])[:, None, :]
-    with control_callback(_native_callback()):
+    with control_callback(callback or _native_callback()):
         return rollout.rollout([model] * len(controls), datas, states, slots, nstep=nstep,
                                control_spec=mujoco.mjtState.mjSTATE_USERDATA)[1]
 

@@ -19,7 +19,9 @@ last commands. MuJoCo's callback calls this function; the fast engine's kernel
 (:func:`isdref.kernelgen.vehicle_kernel`, straight-line code over the vehicle's nonzero
 coefficients, generated once per structure) evaluates the same sums in the same order,
 so its commands equal this function's bit for bit (tests), and runs are batched over
-parameter sets x seeds (:func:`simulate_batch`).
+parameter sets x seeds (:func:`simulate_batch`). MuJoCo's callback runs natively (a
+compiled ``cfunc`` reading mjData as :mod:`isdref.mjengine`'s does, one rollout per thread)
+or from Python, the same compiled code either way.
 
 Outputs (:meth:`isdref.vehicle.VehicleModel.closed`) are computed from each
 engine's state at the start of every step through the same linear output map, so
@@ -28,14 +30,15 @@ kinematics) are compared with that map in :func:`sensor_difference`.
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
-from mujoco import rollout
+from numba import carray, types
 
-from ._jit import njit
+from ._jit import cfunc, njit
 from . import controllers, guards, iso2631, kernelgen, mjengine, vehiclelinear, vehiclemjcf
 from .controllers import ALPHA, C_FIXED, CMAX, CMIN, N_SLOTS, V_TOL
 from .quartercar import BODY_ACC, F_REST, N_ROWS, TRAVEL, V, VS, VU
@@ -442,30 +445,60 @@ def _control(w, qpos, qvel, ctrl, t):
 
 
 class _Control:
-    """The control callback of a vehicle: roads and the shared corner laws. MuJoCo calls
-    :attr:`callback` at every RK4 stage; it is a closure over the work array and the
-    data's buffers (no attribute lookups: its Python cost is most of a step's)."""
+    """The control callback of one vehicle rollout: roads and the shared corner laws,
+    run by the Python route (``__call__``, MuJoCo calls it at every RK4 stage) or pointed
+    at for the native route (:meth:`userdata`, :func:`_native_vehicle_control`)."""
 
     def __init__(self, su, vlay, paths, n_steps):
         self.work = _work(su, vlay, np.asarray(paths, dtype=float), n_steps)
         self.width = su.model.real.n + 2 * len(su.track)
         self.n_steps = n_steps
-        work, control, views = self.work, _control, {}
+        self._data = self._views = None
 
-        def callback(m, d):
-            v = views.get(id(d))
-            if v is None:                       # views into d's buffers stay valid
-                views.clear()
-                v = views[id(d)] = (d.qpos, d.qvel, d.ctrl, d)
-            control(work, v[0], v[1], v[2], d.time)
+    def __call__(self, m, d):
+        if d is not self._data:                 # views into d's buffers stay valid
+            self._data, self._views = d, (d.qpos, d.qvel, d.ctrl)
+        qpos, qvel, ctrl = self._views
+        _control(self.work, qpos, qvel, ctrl, d.time)
 
-        self.callback = callback
+    def userdata(self, model):
+        """The userdata slots (int64 bits in float64) that point the native callback at
+        the work array (it must outlive the rollout)."""
+        slots = np.zeros(mjengine.N_USERDATA, dtype=np.int64)
+        slots[_U_WORK], slots[_U_LEN] = self.work.ctypes.data, self.work.size
+        slots[_U_NQ], slots[_U_NV], slots[_U_NU] = model.nq, model.nv, model.nu
+        return slots.view(np.float64)
 
     @property
     def rec(self):
         """The record: (n_steps, n + 2 nc) of [x, z_r, c]."""
         o = int(self.work[_O_REC])
         return self.work[o:o + self.n_steps * self.width].reshape(self.n_steps, self.width)
+
+
+# userdata slots (int64) of the native vehicle callback
+_U_WORK, _U_LEN, _U_NQ, _U_NV, _U_NU = range(5)
+
+
+def _native_vehicle_control(m, d):
+    """MuJoCo's control callback for a vehicle in compiled code: :func:`_control` on the
+    work array the userdata slots of mjData `d` point at (:meth:`_Control.userdata`;
+    mjData read as :func:`isdref.mjengine._native_control` reads it)."""
+    words = carray(d, (mjengine._WORDS,), np.int64)
+    t = carray(d, (mjengine._WORDS,), np.float64)[mjengine._W_TIME]
+    u = carray(mjengine._pointer(words[mjengine._W_USER]), (5,), np.int64)
+    work = carray(mjengine._pointer(u[_U_WORK]), (u[_U_LEN],), np.float64)
+    qpos = carray(mjengine._pointer(words[mjengine._W_QPOS]), (u[_U_NQ],), np.float64)
+    qvel = carray(mjengine._pointer(words[mjengine._W_QVEL]), (u[_U_NV],), np.float64)
+    ctrl = carray(mjengine._pointer(words[mjengine._W_CTRL]), (u[_U_NU],), np.float64)
+    _control(work, qpos, qvel, ctrl, t)
+
+
+@functools.cache
+def _native_callback():
+    """The compiled :func:`_native_vehicle_control`, as the ctypes function MuJoCo calls."""
+    return cfunc(types.void(types.voidptr, types.voidptr),
+                 cache=True)(_native_vehicle_control).ctypes
 
 
 class MujocoVehicle:
@@ -480,8 +513,7 @@ class MujocoVehicle:
         self.su = su
         self.vlay = vehiclemjcf.layout(su.model, su.dt)
         with mjengine.control_callback(None):
-            self.model = mujoco.MjModel.from_xml_string(
-                vehiclemjcf.generate(su.model.vehicle, su.dt))
+            self.model = mjengine.compile_model(vehiclemjcf.generate(su.model.vehicle, su.dt))
 
     def initial_qpos(self, x0):
         """Joint positions of the realization's state x0 (velocities zero)."""
@@ -492,7 +524,7 @@ class MujocoVehicle:
             raise NumericalError("the initial state has no MuJoCo joint positions")
         return q
 
-    def run(self, paths, sensors=False):
+    def run(self, paths, sensors=False, native=None):
         """Simulate on track paths (as :func:`simulate`).
 
         Parameters
@@ -501,36 +533,64 @@ class MujocoVehicle:
         sensors : bool
             Compute MuJoCo's sensors (for :meth:`sensor_difference`); the outputs come
             from the state either way.
+        native : bool, optional
+            The compiled control callback (default: where
+            :func:`isdref.mjengine.native_available`), else the Python route; the two
+            give the same bits.
 
         Returns
         -------
         Run
             With ``sensors``: MuJoCo's sensordata at t_k.
         """
+        return self.run_many([paths], sensors, native)[0]
+
+    def run_many(self, paths, sensors=False, native=None, threads=1):
+        """One rollout per path, over `threads` threads (``mujoco.rollout``; several
+        rollouts need the native callback).
+
+        Parameters
+        ----------
+        paths : sequence of ndarray, (tracks, pre + N + 1)
+            One shape for every rollout.
+        sensors, native : bool
+            As :meth:`run`.
+        threads : int
+
+        Returns
+        -------
+        list of Run
+        """
         su, model = self.su, self.model
         bit = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
         model.opt.disableflags = (model.opt.disableflags & ~bit) if sensors else \
             (model.opt.disableflags | bit)
-        n_steps = paths.shape[1] - su.pre - 1
-        data = mujoco.MjData(model)
-        x0, zr0 = initial_state(su, np.ascontiguousarray(paths, dtype=float))
-        mujoco.mj_resetDataKeyframe(model, data, 0)
-        data.qpos[:] = self.initial_qpos(x0)
-        data.qvel[:] = 0.0
-        data.ctrl[0::2] = zr0
-        cb = _Control(su, self.vlay, paths, n_steps)
-        spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-        state = np.empty(mujoco.mj_stateSize(model, spec))
-        mujoco.mj_getState(model, data, state, spec)
-        with mjengine.control_callback(cb.callback):
-            _, sensordata = rollout.rollout(model, data, state[None], nstep=n_steps)
-        mjengine._check_warnings(data)
+        paths = [np.ascontiguousarray(p, dtype=float) for p in paths]
+        n_steps = paths[0].shape[1] - su.pre - 1
+        datas = [mujoco.MjData(model) for _ in range(max(1, min(threads, len(paths))))]
+        data, spec = datas[0], mujoco.mjtState.mjSTATE_FULLPHYSICS
+        states = np.empty((len(paths), mujoco.mj_stateSize(model, spec)))
+        for r, p in enumerate(paths):
+            x0, zr0 = initial_state(su, p)
+            mujoco.mj_resetDataKeyframe(model, data, 0)
+            data.qpos[:] = self.initial_qpos(x0)
+            data.qvel[:] = 0.0
+            data.ctrl[0::2] = zr0
+            mujoco.mj_getState(model, data, states[r], spec)
+        controls = [_Control(su, self.vlay, p, n_steps) for p in paths]
+        sensordata = mjengine._rollout(model, datas, controls, states, n_steps, native,
+                                       _native_callback())
+        for d in datas:
+            mjengine._check_warnings(d)
         n, nc = su.model.real.n, len(su.track)
-        rec = cb.rec
-        if not np.all(np.isfinite(rec)):
-            raise NumericalError("MuJoCo's vehicle simulation produced non-finite values")
-        return Run(su, rec[:, :n].copy(), rec[:, n:n + nc].copy(), rec[:, n + nc:].copy(),
-                   sensordata[0] if sensors else None)
+        runs = []
+        for r, cb in enumerate(controls):
+            rec = cb.rec
+            if not np.all(np.isfinite(rec)):
+                raise NumericalError("MuJoCo's vehicle simulation produced non-finite values")
+            runs.append(Run(su, rec[:, :n].copy(), rec[:, n:n + nc].copy(),
+                            rec[:, n + nc:].copy(), sensordata[r] if sensors else None))
+        return runs
 
     def sensor_difference(self, run, warmup=0.0):
         """MuJoCo's own sensors (exact kinematics) against the small-angle output map on
@@ -626,19 +686,14 @@ def evaluate(model, law="passive", road=None, seeds=(0,), duration=100.0, warmup
     su = setup(model, law, road.speed, dt, **options)
     n_steps = int(round(duration / dt))
     per_seed = []
-    if engine == "mujoco":
-        mj = MujocoVehicle(su)
-        for s in seeds:
-            per_seed.append(metrics(mj.run(road_paths(model, road, n_steps, dt, s, tracks)),
-                                    warmup))
-    else:
-        from .engine import THREADS
-        for k in range(0, len(seeds), THREADS):          # a batch per thread count: memory
-            group = seeds[k:k + THREADS]
-            runs = simulate_batch([su] * len(group),
-                                  [road_paths(model, road, n_steps, dt, s, tracks)
-                                   for s in group])
-            per_seed += [metrics(run, warmup) for run in runs]
+    from .engine import THREADS
+    mj = MujocoVehicle(su) if engine == "mujoco" else None
+    threads = THREADS if mj is None or mjengine.native_available() else 1
+    for k in range(0, len(seeds), threads):              # a batch per thread count: memory
+        paths = [road_paths(model, road, n_steps, dt, s, tracks) for s in seeds[k:k + threads]]
+        runs = mj.run_many(paths, threads=threads) if mj else \
+            simulate_batch([su] * len(paths), paths)
+        per_seed += [metrics(run, warmup) for run in runs]
     return _aggregate(model, per_seed, list(seeds))
 
 

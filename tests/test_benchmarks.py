@@ -23,7 +23,9 @@ TINY = {
                           ["exact_evals_per_s", "linear_N1_2_workers", "linear_N1_1_worker",
                            "speedup_2_workers"]),
     "vehicle_bench.py": (["--steps", "300", "--repeats", "1"],
-                         ["steps_per_s_pdd_callback", "fast_steps_per_s"]),
+                         ["steps_per_s_pdd_callback", "steps_per_s_pdd_native",
+                          "car_steps_per_s_threads", "fast_steps_per_s",
+                          "fast_run_steps_per_s_batch"]),
 }
 
 

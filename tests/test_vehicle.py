@@ -401,6 +401,26 @@ def test_a_vehicle_batch_gives_every_run_as_alone():
                                   paths)
 
 
+@pytest.mark.skipif(not vehiclesim.mjengine.native_available(),
+                    reason="this MuJoCo build's mjData offsets were not found")
+def test_mujoco_vehicle_native_callback_is_the_python_one_on_several_threads():
+    # the compiled control callback runs the same _control as the Python route, on the
+    # work array the rollout's userdata points at: the same bits, one rollout per thread
+    # as alone
+    model = vehicle.build(vehiclemjcf.example("wang2024_half", "S4"))
+    mj = vehiclesim.MujocoVehicle(vehiclesim.setup(model, "pdd", ROAD.speed))
+    paths = [vehiclesim.road_paths(model, ROAD, 800, 1e-3, s) for s in (3, 4)]
+    python = mj.run(paths[0], native=False)
+    native = mj.run(paths[0], native=True)
+    assert np.array_equal(python.x, native.x) and np.array_equal(python.c, native.c)
+    both = mj.run_many(paths, threads=2)
+    assert np.array_equal(both[0].x, native.x)
+    assert np.array_equal(both[1].x, mj.run(paths[1], native=False).x)
+    assert not np.array_equal(both[0].x, both[1].x)
+    with pytest.raises(IsdrefError, match="native"):
+        mj.run_many(paths, native=False, threads=2)
+
+
 def test_a_step_beyond_rk4_accuracy_is_refused():
     with pytest.raises(IsdrefError, match="step"):
         vehiclesim.setup(vehicle.build("wang2024_full"), "passive", 20.0, dt=0.02)

@@ -16,13 +16,13 @@ between cases are paired) and each with 95 % confidence intervals of its Monte C
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
 
 from . import controllers, engine
+from .montecarlo import ci95, seed_list
 from .errors import IsdrefError
 from .road import GRADES, Road
 
@@ -30,37 +30,19 @@ TAUS = (0.0, 0.005, 0.01, 0.015, 0.02, 0.04)   # s: ideal, then typical valve/MR
 THRESHOLD = 0.01                               # relative change of a metric that counts
 
 
-def _ci(values):
-    """Mean and 95 % half-width of per-seed values (Student's t with seeds - 1 degrees of
-    freedom; 0 for one seed)."""
-    from scipy import stats
-    a = np.asarray(values, dtype=float)
-    if a.size < 2:
-        return float(a.mean()), 0.0
-    return float(a.mean()), float(stats.t.ppf(0.975, a.size - 1) * a.std(ddof=1)
-                                  / math.sqrt(a.size))
-
-
-def _seeds(seeds):
-    """Seeds 0 .. seeds - 1; an interval needs two."""
-    if not (isinstance(seeds, int) and seeds >= 2):
-        raise IsdrefError(f"a study's 95 % intervals need at least 2 seeds, got {seeds!r}")
-    return list(range(seeds))
-
-
 def _vs(res, passive_j1):
     """J1 against the passive strut's on the same roads: ratio of the means, and the
     per-seed ratios' mean and 95 % half-width (paired)."""
     j1 = res.J[0, :, 0]
     return {"J1_vs_passive": float(j1.mean() / passive_j1.mean() - 1),
-            "J1_vs_passive_paired": list(_ci(j1 / passive_j1 - 1))}
+            "J1_vs_passive_paired": list(ci95(j1 / passive_j1 - 1))}
 
 
 def _stats(res):
     """J1-J3 and RMS jerk of parameter set 0 of an engine Result: {name: [mean, ci95]}."""
     J = res.J[0]
-    out = {k: list(_ci(J[:, i])) for i, k in enumerate(("J1", "J2", "J3"))}
-    out["jerk"] = list(_ci(res.jerk_rms[0]))
+    out = {k: list(ci95(J[:, i])) for i, k in enumerate(("J1", "J2", "J3"))}
+    out["jerk"] = list(ci95(res.jerk_rms[0]))
     return out
 
 
@@ -150,7 +132,7 @@ def lag_study(taus=TAUS, laws=None, structure="S4", seeds=4, duration=50.0, dt=1
     """
     road = road or Road()
     laws = list(laws or [k for k in controllers.LAWS if k != "passive"])
-    sd = _seeds(seeds)
+    sd = seed_list(seeds)
     dts = [h for h in dts if h != dt]
     notes = []
     base = engine.simulate("S0", None, "passive", sd, duration, dt, road, warmup)
@@ -178,7 +160,7 @@ def lag_study(taus=TAUS, laws=None, structure="S4", seeds=4, duration=50.0, dt=1
     return LagStudy(rows, {"structure": structure, "seeds": seeds, "duration": duration,
                            "dt": dt, "warmup": warmup, "road": road.describe(),
                            "taus": [float(t) for t in taus], "laws": laws, "dts": dts,
-                           "passive_J1": list(_ci(passive_j1)),
+                           "passive_J1": list(ci95(passive_j1)),
                            "warnings": list(dict.fromkeys(notes))})
 
 
@@ -256,7 +238,7 @@ def liftoff_study(grades="ABCDEFGH", cases=(("S0", "passive"), ("S4", "pdd")), s
     -------
     LiftoffStudy
     """
-    sd = _seeds(seeds)
+    sd = seed_list(seeds)
     rows, onset, notes = [], {}, []
     for structure, law in cases:
         onset[structure] = None
@@ -266,10 +248,10 @@ def liftoff_study(grades="ABCDEFGH", cases=(("S0", "passive"), ("S4", "pdd")), s
             lift = engine.simulate(structure, None, law, sd, duration, dt, road, warmup,
                                    tire_liftoff=True)
             notes += lin.warnings + lift.warnings
-            change = {k: list(_ci(lift.J[0, :, i] / lin.J[0, :, i] - 1))    # paired per seed
+            change = {k: list(ci95(lift.J[0, :, i] / lin.J[0, :, i] - 1))    # paired per seed
                       for i, k in enumerate(("J1", "J2", "J3"))}
             rows.append({"structure": structure, "law": law, "grade": grade,
-                         "gq": GRADES[grade], "liftoff": list(_ci(lift.frac_liftoff[0])),
+                         "gq": GRADES[grade], "liftoff": list(ci95(lift.frac_liftoff[0])),
                          "linear": _stats(lin), "lifting": _stats(lift),
                          "change": change})
             if onset[structure] is None and any(abs(m) - h > THRESHOLD       # beyond its CI

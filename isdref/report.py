@@ -44,9 +44,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from . import (crosscheck, figures, fullvehicle, linear, nonlinear, optimize,  # noqa: E402
-               outdir, paper, quartercar, schematic, standard, strictjson, table2, topology,
-               vehicle, vehiclemjcf)
+from . import (crosscheck, decomposition, figures, fullvehicle, linear,  # noqa: E402
+               nonlinear, optimize, outdir, paper, quartercar, schematic, standard,
+               strictjson, table2, topology, vehicle, vehiclemjcf)
 from .errors import IsdrefError  # noqa: E402
 from .road import Road  # noqa: E402
 
@@ -112,7 +112,7 @@ INTERPRETATIONS = {
 
 STAGES = ("linear reference", "cross-validation", "Table 2 regression", "Figure 4", "Figures 5-7",
           "controller comparison", "where linearity ends", "design problem", "standard layouts",
-          "full vehicle", "topology search", "figures")
+          "full vehicle", "topology search", "gain decomposition", "figures")
 _FILE_STAGES = ("figure files", "documents")
 _PDF_STAGE = "PDF"
 
@@ -243,6 +243,8 @@ def build(profile="quick", stages=None):
         duration=cfg["crosscheck"]["duration"])
     stages.start("topology search")
     res["topology"] = _topology(**cfg["topology"])
+    stages.start("gain decomposition")
+    res["decomposition"] = decomposition.run(res["topology"], **cfg["table2"]).to_dict()
     res["fig4"] = {"cmax": d4["cmax"].tolist(), "cmin": d4["cmin"].tolist(),
                    "J": d4["J"]}
     res["fig6_window_rms"] = figures.window_rms(ds)
@@ -440,6 +442,7 @@ def _tables(res):
                                  "explanation": c["explanation"]}
                                 for c in res["claims"]]),
     }
+    tables["decomposition"] = decomposition.Decomposition(**res["decomposition"]).to_frame()
     tables.update(_vehicle_tables(res))
     tables.update(_nonlinear_tables(res))
     tables.update(_topology_tables(res["topology"]))
@@ -772,6 +775,9 @@ def _sec_findings(res, tables):
     text += ["", "Where it falls short:", ""] + short if short else []
     checks = [v for c in res["crosscheck"].values() for v in c.values() if "error" in v]
     failed = sum(not v["pass"] for v in checks)
+    dec = decomposition.Decomposition(**res["decomposition"])
+    text += ["", f"**Where the gain comes from** ({_ref('tab-decomposition')}): "
+             f"{decomposition.sentence(dec)}."]
     text += ["", f"The engines agree: {len(checks) - failed} of {len(checks)} cross-validation "
              f"checks pass, the largest error {max(v['error'] for v in checks):.2g} "
              f"({_ref('tab-crosscheck')})."]
@@ -785,7 +791,24 @@ def _sec_findings(res, tables):
     if res["provenance"]["profile"] == "smoke":
         text += ["", "**Smoke profile: a check of the report's machinery; its statistics mean "
                  "nothing.**"]
-    return Section("findings", "Findings", "\n".join(text), break_before=False)
+    return Section("findings", "Findings", "\n".join(text), break_before=False,
+                   tables=(_decomposition_table(dec),))
+
+
+def _decomposition_table(dec):
+    """The first screen's table: each step's J1 and its change against S0, with intervals."""
+    s = dec.settings
+    frame = pd.DataFrame([{
+        "step": r["label"], "law": r["law"], "J1 (m/s^2)": r["J1"],
+        "J1 95 % CI": f"{_num(r['ci95'][0])} to {_num(r['ci95'][1])}",
+        "change vs S0 (%)": r["change_pct"],
+        "change 95 % CI (%)": f"{r['change_ci95_pct'][0]:+.1f} to {r['change_ci95_pct'][1]:+.1f}",
+        "exact J1 (m/s^2)": r["exact_J1"]} for r in dec.rows])
+    return TableRef("decomposition", "Where the gain comes from: J1 of each step from the "
+                    f"paper's S0 to S4 + PDD, on the same {s['seeds']} roads of "
+                    f"{_num(s['duration'])} s ({s['road']}); 95 % confidence intervals of the "
+                    "mean, changes paired seed by seed; exact stationary J1 of the passive "
+                    f"rows. Passive optima: {s['optima']}.", frame)
 
 
 def _sec_verdicts(res, tables):

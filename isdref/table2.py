@@ -40,7 +40,7 @@ def _cell(paper_value, samples):
             "verdict": verdict, "samples": samples.tolist()}
 
 
-def _network_off(name):
+def network_off(name):
     """Parameter overrides that remove the whole intermediate network T(s): every element
     but the main spring k1 and the controlled damper."""
     lay = registry.get(name)
@@ -141,7 +141,7 @@ def _ablations(J, seeds, duration, dt, road):
     for name in ("S1", "S2", "S3", "S4"):
         base = J[name][:, 0]
         runs = {
-            "network removed": dict(values=_network_off(name)),
+            "network removed": dict(values=network_off(name)),
             "b = 0": dict(values={"b": 0.0}),
             "law held per step": dict(update="step"),
             "S1 loop lagged": dict(s1_loop="lagged"),

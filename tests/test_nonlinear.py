@@ -7,16 +7,16 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from isdref import engine, nonlinear
+from isdref import engine, montecarlo, nonlinear
 from isdref.road import Road
 from test_cli import run
 
 
 def test_the_interval_is_students_t():
-    m, h = nonlinear._ci([1.0, 2.0, 4.0])
+    m, h = montecarlo.ci95([1.0, 2.0, 4.0])
     assert m == pytest.approx(7 / 3)
     assert h == pytest.approx(stats.t.ppf(0.975, 2) * np.std([1, 2, 4], ddof=1) / math.sqrt(3))
-    assert nonlinear._ci([5.0]) == (5.0, 0.0)
+    assert montecarlo.ci95([5.0]) == (5.0, 0.0)
 
 
 @pytest.fixture(scope="module")
@@ -33,7 +33,7 @@ def test_a_lag_study_row_is_the_engines_run(lag):
     assert row["J1_vs_passive"] == pytest.approx(res.J[0, :, 0].mean()
                                                  / base.J[0, :, 0].mean() - 1, rel=1e-12)
     paired = res.J[0, :, 0] / base.J[0, :, 0] - 1                 # per seed, common roads
-    assert row["J1_vs_passive_paired"] == pytest.approx(list(nonlinear._ci(paired)), rel=1e-12)
+    assert row["J1_vs_passive_paired"] == pytest.approx(list(montecarlo.ci95(paired)), rel=1e-12)
     ranks = sorted(r["rank"] for r in lag.rows if r["tau"] == 0.02 and r["dt"] == 1e-3)
     assert ranks == [1, 2]
     assert len(lag.rows) == 4 + 4                      # 2 lags x 2 laws, then 2 x 2 at dt/2

@@ -37,7 +37,8 @@ def test_files(built, results):
         assert (built / "figures" / f"{name}.png").stat().st_size > 10_000
         assert (built / "figures" / f"{name}.svg").stat().st_size > 10_000
     for name in ("table1", "table2", "s0_exact", "linear", "crosscheck", "controllers", "claims",
-                 "changes_vs_s0", "ablations", "band_ratios", "design", "standard_layouts"):
+                 "changes_vs_s0", "ablations", "band_ratios", "design", "standard_layouts",
+                 "decomposition"):
         assert (built / "tables" / f"{name}.csv").is_file()
     assert [c["claim"] for c in results["claims"]] == [f"C{i}" for i in range(1, 8)]
     assert all(c["verdict"] in ("reproduced", "partly reproduced", "not reproduced")
@@ -158,6 +159,23 @@ def test_markdown_opens_with_the_findings(built, results):
     assert f"{abs(100 * s0['gap_rel']):.1f} % below the exact" in findings
     for c in results["claims"]:
         assert (c["summary"] in findings) == (c["verdict"] != "reproduced")
+
+
+def test_the_first_screen_says_where_the_gain_comes_from(built, results):
+    # the decomposition table is the findings' table, its rows in results.json, and its S0
+    # and S4 rows are the Table 2 regression's own runs (same seeds, another code path)
+    rows = {r["key"]: r for r in results["decomposition"]["rows"]}
+    assert all({"label", "J1", "ci95"} <= set(r) for r in rows.values())
+    t2 = results["table2"]
+    assert rows["S0"]["J1"] == t2["S0"]["computed"]["J1"]
+    assert rows["S4 + PDD"]["J1"] == t2["S4"]["computed"]["J1"]
+    removed = t2["analysis"]["ablations"]["S4"]["network removed"]
+    assert rows["S4 + PDD without its network"]["J1"] == removed["J1"]
+    findings = _section((built / "report.md").read_text(), "Findings")
+    assert "**Where the gain comes from** ([Table 1](#tab-decomposition))" in findings
+    for r in rows.values():
+        assert r["label"].replace("|", "\\|") in findings         # Markdown escapes the bars
+    assert "best network + PDD" in rows                   # the smoke search ran its PDD stage
 
 
 def test_findings_follow_the_results(results):

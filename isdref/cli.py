@@ -221,6 +221,7 @@ def _print_linear(res):
     print(f"  {'J3  RMS dynamic tire load':32s} {res['J3']:12.6g} N")
     print(f"  {'smallest modal damping ratio':32s} {res['min_damping_ratio']:12.3g}"
           f"  at {res['min_damping_freq_hz']:.3g} Hz")
+    print(f"  {'slowest decay time 1/|Re lambda|':32s} {res['slowest_decay_s']:12.3g} s")
     if not res["stationary"]:
         print(f"  warning: damping ratio below {STATIONARY_DAMPING:g}: the RMS above is "
               "the exact stationary value, but no finite simulation approaches it")

@@ -283,6 +283,10 @@ class Modes:
         exists but a finite simulation approaches it only after ~1/(zeta omega) s.
     hidden_hz : list of float
         Frequencies of modes that neither the road excites nor the outputs see.
+    slowest_decay_s : float
+        The longest decay time 1 / (-Re lambda) over those modes, s (inf when not
+        stable): a run approaches its stationary statistics only when it is several of
+        these long.
     """
 
     stable: bool
@@ -290,6 +294,7 @@ class Modes:
     min_damping_freq_hz: float
     stationary: bool
     hidden_hz: list
+    slowest_decay_s: float
 
 
 def modes(car, c):
@@ -310,7 +315,8 @@ def modes(car, c):
     stable = _is_stable(A)
     return Modes(stable, float(zeta[k]), float(mag[k] / (2 * np.pi)),
                  bool(stable and zeta[k] >= STATIONARY_DAMPING),
-                 sorted({round(float(abs(x)) / (2 * np.pi), 6) for x in hidden}))
+                 sorted({round(float(abs(x)) / (2 * np.pi), 6) for x in hidden}),
+                 float(1.0 / -lam.real.max()) if stable else math.inf)
 
 
 def frequency_response(car, c, freqs_hz):
@@ -384,6 +390,7 @@ def summary(layout, values, damping, road, vehicle=None):
         "min_damping_ratio": m.min_damping_ratio,
         "min_damping_freq_hz": m.min_damping_freq_hz,
         "stationary": m.stationary,
+        "slowest_decay_s": m.slowest_decay_s,
         "hidden_modes_hz": m.hidden_hz,
         "damping": c,
         "controlled": car.layout.controlled,

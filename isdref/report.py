@@ -348,8 +348,10 @@ def _runs(seeds, duration):
     return f"{seeds} seed{'' if seeds == 1 else 's'} x {duration:g} s"
 
 
-def _pct_band(mean, band):
-    return f"{mean:+.1f} % (band {band[0]:+.1f} to {band[1]:+.1f} %)"
+def _pct_band(mean, band, ci=None):
+    """A change in %, its mean's 95 % interval when given, and the band of single runs."""
+    interval = f"95 % CI {ci[0]:+.1f} to {ci[1]:+.1f} %; " if ci else ""
+    return f"{mean:+.1f} % ({interval}band {band[0]:+.1f} to {band[1]:+.1f} %)"
 
 
 def _summary_c1(c, lin):
@@ -396,8 +398,10 @@ def _tables(res):
         for k in ("J1", "J2", "J3"):
             c = r["cells"][k]
             rows.append({"structure": name, "quantity": k, "unit": table2.UNITS[k],
-                         "paper": r["paper"][k], "ours_mean": c["mean"], "band_5": c["band"][0],
-                         "band_95": c["band"][1], "verdict": c["verdict"]})
+                         "paper": r["paper"][k], "ours_mean": c["mean"],
+                         "ci95_low": c["ci95"][0], "ci95_high": c["ci95"][1],
+                         "band_5": c["band"][0], "band_95": c["band"][1],
+                         "verdict": c["verdict"]})
     t1 = paper.table1()
     tables = {
         "table1": pd.DataFrame([{"name": k, "value": v["value"], "unit": v["unit"],
@@ -406,9 +410,11 @@ def _tables(res):
         "table2": pd.DataFrame(rows),
         "s0_exact": pd.DataFrame([{"quantity": k, "unit": table2.UNITS[k], **v}
                                   for k, v in t2["analysis"]["s0_exact"].items()]),
-        "linear": pd.DataFrame([{k: r[k] for k in ("structure", "J1", "J2", "J3", "stable",
-                                                   "min_damping_ratio", "min_damping_freq_hz",
-                                                   "stationary", "network")}
+        "linear": pd.DataFrame([{**{k: r[k] for k in ("structure", "J1", "J2", "J3", "stable",
+                                                      "min_damping_ratio",
+                                                      "min_damping_freq_hz", "stationary",
+                                                      "slowest_decay_s", "network")},
+                                 "settles": _settles(r, t2["analysis"]["config"]["duration"])}
                                 for r in res["linear"]]),
         "crosscheck": pd.DataFrame([{"structure": s, "check": c, "error": v["error"],
                                      "threshold": v["threshold"], "pass": v["pass"]}
@@ -430,6 +436,8 @@ def _tables(res):
                                  "seconds": r["seconds"], **r["params"]}
                                 for r in res["design"]]),
         "changes_vs_s0": pd.DataFrame([{"structure": s, "quantity": k, "ours_pct": v["mean_pct"],
+                                        "ci95_low": v["ci95_pct"][0],
+                                        "ci95_high": v["ci95_pct"][1],
                                         "band_5": v["band_pct"][0], "band_95": v["band_pct"][1],
                                         "paper_pct": v["paper_pct"], "within": v["within"]}
                                        for s, q in t2["analysis"]["changes_vs_s0"].items()
@@ -749,7 +757,7 @@ def _sec_findings(res, tables):
     t2 = res["table2"]
     a, cfg = t2["analysis"], t2["analysis"]["config"]
     v = a["changes_vs_s0"]["S4"]["J1"]
-    head = (f"J1 {_pct_band(v['mean_pct'], v['band_pct'])} against the paper's "
+    head = (f"J1 {_pct_band(v['mean_pct'], v['band_pct'], v['ci95_pct'])} against the paper's "
             f"{v['paper_pct']:+.1f} %, {'inside' if v['within'] else 'outside'} the band")
     rel = [100 * (t2[n]["cells"][k]["mean"] / t2[n]["paper"][k] - 1)
            for n in table2.STRUCTURES for k in table2.KEYS]
@@ -760,8 +768,8 @@ def _sec_findings(res, tables):
     text = [
         f"**Does the paper reproduce? {answer}** Of its {len(claims)} claims "
         f"({_ref('tab-verdicts')}), {counts}. Its headline number, S4's change of J1 against "
-        f"the passive S0 on common roads ({_runs(cfg['seeds'], cfg['duration'])}; band: 5-95 % "
-        f"of single runs): {head} ({_ref('tab-changes_vs_s0')}).",
+        f"the passive S0 on common roads ({_runs(cfg['seeds'], cfg['duration'])}; interval: of "
+        f"the mean; band: 5-95 % of single runs): {head} ({_ref('tab-changes_vs_s0')}).",
         "",
         f"Our absolute J1-J3 of S0-S4 are {level} the paper's ({_ref('tab-table2')}): the paper's "
         f"S0 row lies {abs(gap):.1f} % {'below' if gap < 0 else 'above'} the exact stationary "
@@ -901,8 +909,10 @@ def _sec_table1(res, tables):
 def _sec_table2(res, tables):
     cfg = res["table2"]["analysis"]["config"]
     runs = _runs(cfg['seeds'], cfg['duration'])
-    t2 = tables["table2"].rename(columns={"ours_mean": "ours (mean)", "band_5": "ours 5 %",
-                                          "band_95": "ours 95 %"})
+    t2 = tables["table2"].rename(columns={"ours_mean": "ours (mean)",
+                                          "ci95_low": "mean 95 % CI low",
+                                          "ci95_high": "mean 95 % CI high",
+                                          "band_5": "ours 5 %", "band_95": "ours 95 %"})
     s0 = tables["s0_exact"][["quantity", "unit", "exact", "paper", "gap_rel", "z_at_duration",
                              "longest_plausible_run_s"]].copy()
     s0["gap_rel"] *= 100
@@ -911,33 +921,50 @@ def _sec_table2(res, tables):
         "z_at_duration": f"in standard errors of one {cfg['duration']:g} s run",
         "longest_plausible_run_s": "plausible for single runs shorter than (s)"})
     ch = tables["changes_vs_s0"].rename(columns={
-        "ours_pct": "ours (%)", "band_5": "ours 5 % (%)", "band_95": "ours 95 % (%)",
+        "ours_pct": "ours (%)", "ci95_low": "mean 95 % CI low (%)",
+        "ci95_high": "mean 95 % CI high (%)", "band_5": "ours 5 % (%)",
+        "band_95": "ours 95 % (%)",
         "paper_pct": "paper (%)", "within": "paper inside the band"})
     ab = tables["ablations"].rename(columns={"J1": "J1 (m/s^2)", "change_pct": "change (%)"})
     return Section("table2", "Table 2: paper beside our Monte Carlo values",
                    "S0 runs its passive damper, S1-S4 the PDD law with Table 2's parameters, all "
                    f"on the same road seeds (common random numbers), {runs} each, dt = "
                    f"{cfg['dt']:g} s.",
-                   tables=(TableRef("table2", "The paper's Table 2 beside our values: mean and "
-                                    f"5-95 % band of single runs ({runs}), and the verdict per "
-                                    "cell.", t2),
+                   tables=(TableRef("table2", "The paper's Table 2 beside our values: mean "
+                                    "with its 95 % confidence interval, 5-95 % band of single "
+                                    f"runs ({runs}), and the verdict per cell (against the "
+                                    "band: could one run have printed the paper's number?).",
+                                    t2),
                            TableRef("s0_exact", "S0's row against the exact stationary RMS of "
                                     "its passive model (Lyapunov, no simulation).", s0),
                            TableRef("changes_vs_s0", "Changes vs S0 on common random numbers, "
-                                    "per seed: mean and 5-95 % band.", ch),
+                                    "per seed: mean with its 95 % confidence interval, and "
+                                    "5-95 % band.", ch),
                            TableRef("ablations", "Ablations: J1 with the network removed, with "
                                     "b = 0 and with each PDD option toggled; change vs the "
                                     "published design.", ab)))
 
 
+def _settles(row, duration):
+    """Whether a run of `duration` s is five of the slowest decay times long (its
+    transient then decays by e^-5 within the run)."""
+    return bool(5.0 * row["slowest_decay_s"] <= duration)
+
+
 def _sec_linear(res, tables):
+    T = res["table2"]["analysis"]["config"]["duration"]
     lin = tables["linear"].rename(columns={"J1": "J1 (m/s^2)", "J2": "J2 (m)", "J3": "J3 (N)",
                                            "min_damping_ratio": "smallest damping ratio",
                                            "min_damping_freq_hz": "its frequency (Hz)",
+                                           "slowest_decay_s": "slowest decay time (s)",
+                                           "settles": f"settles in a {_num(T)} s run",
                                            "network": "network T(s)"})
     return Section("linear", "Exact linear reference (fixed damper c = 1000 N s/m)",
                    "A smallest modal damping ratio below 1e-3 means the Lyapunov RMS exists but "
-                   "no finite simulation approaches it.",
+                   "no finite simulation approaches it. Whether a run of the Table 2 regression "
+                   f"({_num(T)} s) does is judged by its length against the slowest decay time "
+                   "1/|Re lambda|: it settles when it lasts five of them (the transient then "
+                   "decays by e^-5).",
                    tables=(TableRef("linear", "Exact stationary RMS (Lyapunov) of S0-S4 with the "
                                     "controlled damper fixed at c = 1000 N s/m, and the least "
                                     "damped mode.", lin),))

@@ -4,7 +4,9 @@ verdict per cell, ablations, and the findings for claims C1-C3.
 Every structure runs on the same road seeds (common random numbers): S0 with its
 passive damper, S1-S4 with the PDD law and Table 2's parameters. A cell's band is
 the 5-95 % range of single runs of the given duration, so "within band" answers:
-could one simulation like ours have printed the paper's number?
+could one simulation like ours have printed the paper's number? Beside it, the 95 %
+confidence interval of the mean over the seeds (Student's t) says how well the mean
+itself is known.
 """
 from __future__ import annotations
 
@@ -13,6 +15,7 @@ import math
 import numpy as np
 
 from . import engine, linear, paper, quartercar, registry
+from .montecarlo import ci95
 from .road import Road
 
 KEYS = ("J1", "J2", "J3")
@@ -32,12 +35,13 @@ def _cell(paper_value, samples):
     sd = float(samples.std(ddof=1)) if samples.size > 1 else 0.0
     gap = (paper_value - mean) / mean
     within = lo <= paper_value <= hi
+    _, half = ci95(samples)
     spread = (f"{(paper_value - mean) / sd:+.1f} sd of a single run" if sd > 0 else
               f"no spread to compare with: {samples.size} seed(s)")
     verdict = ("within band" if within else
                f"outside band: paper {100 * gap:+.1f} % vs mean ({spread})")
-    return {"mean": mean, "band": [lo, hi], "sd": sd, "gap_rel": gap, "within": within,
-            "verdict": verdict, "samples": samples.tolist()}
+    return {"mean": mean, "band": [lo, hi], "ci95": [mean - half, mean + half], "sd": sd,
+            "gap_rel": gap, "within": within, "verdict": verdict, "samples": samples.tolist()}
 
 
 def network_off(name):
@@ -129,7 +133,9 @@ def _changes(J, t2):
             d = 100.0 * (J[name][:, i] / J["S0"][:, i] - 1.0)
             printed = t2[name].get(f"{k}_change_pct")
             lo, hi = np.percentile(d, [5, 95])
+            mean, half = ci95(d)
             out[name][k] = {"mean_pct": float(d.mean()), "band_pct": [float(lo), float(hi)],
+                            "ci95_pct": [mean - half, mean + half],
                             "paper_pct": printed,
                             "within": bool(lo <= printed <= hi) if printed is not None else None}
     return out

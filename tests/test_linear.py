@@ -137,6 +137,22 @@ def test_s0_modes_and_stationarity():
     assert 1.0 < m.min_damping_freq_hz < 1.5          # body mode of 320 kg on ~20 kN/m
 
 
+def test_slowest_decay_time_is_the_two_mass_systems_own():
+    # S0 is the classical two-mass quarter car: its poles are the roots of
+    # det(M s^2 + C s + K), written here from ms, mu, k1, c, kt without the realization;
+    # the slowest decay time is 1 / min(-Re s)
+    car = quartercar.build("S0")
+    p = car.params
+    ms, mu, k, c, kt = p["ms"], p["mu"], p["k1"], 1000.0, p["kt"]
+    a = np.polymul([ms, c, k], [mu, c, k + kt])
+    a = np.polysub(a, np.polymul([c, k], [c, k]))             # det of the 2x2 polynomial matrix
+    want = 1.0 / min(-np.roots(a).real)
+    m = linear.modes(car, c)
+    assert m.slowest_decay_s == pytest.approx(want, rel=1e-9)
+    assert 0.1 < m.slowest_decay_s < 2.0
+    assert linear.modes(quartercar.build("S3"), 1000.0).slowest_decay_s > 100.0   # 207 s
+
+
 def test_s2_table2_has_nearly_undamped_mode():
     # b = 5 kg on k2 = 2544 N/m: sqrt(k2/b)/(2 pi) ~ 3.6 Hz, barely coupled to c
     car = quartercar.build("S2")
@@ -408,13 +424,14 @@ def test_summary_fields():
     car = quartercar.build("S0")
     assert set(res) == {"structure", "expression", "vehicle", "J1", "J2", "J3", "stable",
                         "min_damping_ratio", "min_damping_freq_hz", "stationary",
-                        "hidden_modes_hz", "damping", "controlled", "network",
-                        "realization", "parameters", "road"}
+                        "slowest_decay_s", "hidden_modes_hz", "damping", "controlled",
+                        "network", "realization", "parameters", "road"}
     assert {k: res[k] for k in ("J1", "J2", "J3")} == linear.stationary_rms(car, 1000.0, road)
     m = linear.modes(car, 1000.0)
     assert (res["stable"], res["min_damping_ratio"], res["min_damping_freq_hz"],
-            res["stationary"], res["hidden_modes_hz"]) == (
-        m.stable, m.min_damping_ratio, m.min_damping_freq_hz, m.stationary, m.hidden_hz)
+            res["stationary"], res["hidden_modes_hz"], res["slowest_decay_s"]) == (
+        m.stable, m.min_damping_ratio, m.min_damping_freq_hz, m.stationary, m.hidden_hz,
+        m.slowest_decay_s)
     assert res["structure"] == "S0" and res["expression"] == "k1 | c"
     assert res["vehicle"] == "wang2024"
     assert res["damping"] == 1000.0 and res["controlled"] == "c"

@@ -154,7 +154,8 @@ def test_markdown_opens_with_the_findings(built, results):
     assert not re.search(r"<[a-z/][^>]*>", md)          # plain text: no HTML tags
     findings = _section(md, "Findings")
     s4 = results["table2"]["analysis"]["changes_vs_s0"]["S4"]["J1"]
-    assert f"J1 {s4['mean_pct']:+.1f} % (band {s4['band_pct'][0]:+.1f} to " in findings
+    assert (f"J1 {s4['mean_pct']:+.1f} % (95 % CI {s4['ci95_pct'][0]:+.1f} to "
+            f"{s4['ci95_pct'][1]:+.1f} %; band {s4['band_pct'][0]:+.1f} to ") in findings
     s0 = results["table2"]["analysis"]["s0_exact"]["J1"]
     assert f"{abs(100 * s0['gap_rel']):.1f} % below the exact" in findings
     for c in results["claims"]:
@@ -178,17 +179,29 @@ def test_the_first_screen_says_where_the_gain_comes_from(built, results):
     assert "best network + PDD" in rows                   # the smoke search ran its PDD stage
 
 
+def test_stationarity_is_judged_against_the_run_length(built, results):
+    # S3's slowest mode decays in 207 s: a Table 2 run of 10 s (smoke) or 100 s (quick)
+    # does not settle, although its damping ratio passes the 1e-3 threshold
+    import csv
+    rows = {r["structure"]: r for r in csv.DictReader(open(built / "tables" / "linear.csv"))}
+    lin = {r["structure"]: r for r in results["linear"]}
+    assert lin["S3"]["stationary"] and lin["S3"]["slowest_decay_s"] > 100.0
+    assert rows["S3"]["settles"] == "False" and rows["S0"]["settles"] == "True"
+
+
 def test_findings_follow_the_results(results):
     # the summary is generated, never typed in: change the results and it changes
     res = copy.deepcopy(results)
     for c in res["claims"]:
         c["verdict"] = "reproduced"
     change = res["table2"]["analysis"]["changes_vs_s0"]["S4"]["J1"]
-    change.update(mean_pct=-30.25, band_pct=[-31.0, -29.5], within=False)
+    change.update(mean_pct=-30.25, band_pct=[-31.0, -29.5], ci95_pct=[-30.5, -30.0],
+                  within=False)
     text = report._sec_findings(res, None).body
     assert "Does the paper reproduce? Yes.** Of its 7 claims (" in text
     assert "), 7 reproduce (C1, C2, C3, C4, C5, C6, C7). Its headline" in text
-    assert "J1 -30.2 % (band -31.0 to -29.5 %) against the paper's -23.1 %, outside" in text
+    assert ("J1 -30.2 % (95 % CI -30.5 to -30.0 %; band -31.0 to -29.5 %) against the paper's "
+            "-23.1 %, outside") in text
     assert "Where it falls short" not in text
 
 

@@ -48,3 +48,23 @@ def test_s0_exact_row(result):
 def test_s4_network_does_not_matter(result):
     # k4 = 5 N/m: removing S4's network moves J1 by less than 0.1 %
     assert abs(result["analysis"]["ablations"]["S4"]["network removed"]["change_pct"]) < 0.1
+
+
+def test_every_mean_has_its_confidence_interval(result):
+    # the 95 % interval of a mean is Student's t over the seeds (scipy's own interval as
+    # the reference), much narrower than the 5-95 % band of single runs; the changes vs
+    # S0 have theirs, paired seed by seed
+    import numpy as np
+    from scipy import stats
+    for name in ("S0", "S1", "S2", "S3", "S4"):
+        for k in ("J1", "J2", "J3"):
+            c = result[name]["cells"][k]
+            x = np.array(c["samples"])
+            want = stats.t.interval(0.95, x.size - 1, loc=x.mean(), scale=stats.sem(x))
+            assert c["ci95"] == pytest.approx(list(want), rel=1e-12)
+            assert c["band"][0] < c["ci95"][0] < c["ci95"][1] < c["band"][1]
+    d = 100 * (np.array(result["S4"]["cells"]["J1"]["samples"])
+               / np.array(result["S0"]["cells"]["J1"]["samples"]) - 1)
+    want = stats.t.interval(0.95, d.size - 1, loc=d.mean(), scale=stats.sem(d))
+    assert result["analysis"]["changes_vs_s0"]["S4"]["J1"]["ci95_pct"] == pytest.approx(
+        list(want), rel=1e-10)

@@ -117,21 +117,36 @@ _FILE_STAGES = ("figure files", "documents")
 _PDF_STAGE = "PDF"
 
 
+def _cpu_seconds():
+    """CPU time of this process and of its finished children (a LocalCluster's workers
+    once shut down), user and system, s."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
+
+
+def _load():
+    """The 1-minute load average (None where the platform has none)."""
+    try:
+        return os.getloadavg()[0]
+    except (AttributeError, OSError):
+        return None
+
+
 class _Stages:
     """Stage progress on stderr (a bar on a terminal, one line per stage otherwise) and the
-    wall time of each stage in :attr:`seconds`."""
+    wall and CPU time of each stage in :attr:`seconds` and :attr:`cpu`."""
 
     def __init__(self, names):
         self.names, self.k, self.t0 = list(names), 0, time.monotonic()
         self.tty = sys.stderr.isatty()
-        self.seconds = {}
+        self.seconds, self.cpu = {}, {}
         self._current = None
 
     def start(self, name):
         """End the running stage and start `name`."""
         self._stop()
         self.k += 1
-        self._current, self._t = name, time.monotonic()
+        self._current, self._t, self._c = name, time.monotonic(), _cpu_seconds()
         bar = "#" * int(30 * (self.k - 1) / len(self.names))
         msg = f"[{bar:30s}] {self.k}/{len(self.names)} {name} ..."
         sys.stderr.write(("\r" + msg.ljust(80)) if self.tty else msg + "\n")
@@ -140,6 +155,7 @@ class _Stages:
     def _stop(self):
         if self._current is not None:
             self.seconds[self._current] = time.monotonic() - self._t
+            self.cpu[self._current] = _cpu_seconds() - self._c
             self._current = None
 
     def stop(self):
@@ -186,6 +202,7 @@ def _provenance(profile):
             "machine": {"platform": platform.platform(), "cpu": _cpu_model(),
                         "cpu_count": os.cpu_count()},
             "seeds": "road seeds 0..N-1 for every study (common random numbers)",
+            "load_average": {"start": _load()},
             "created": time.strftime("%Y-%m-%d %H:%M:%S %Z")}
 
 
@@ -278,6 +295,9 @@ def _record_time(res, stages):
     """Store the wall time of each stage so far, and their sum, in the provenance."""
     res["provenance"]["seconds"] = stages.stop()
     res["provenance"]["stage_seconds"] = dict(stages.seconds)
+    res["provenance"]["cpu_seconds"] = sum(stages.cpu.values())
+    res["provenance"]["stage_cpu_seconds"] = dict(stages.cpu)
+    res["provenance"]["load_average"]["end"] = _load()
 
 
 def _legend_below(fig):
@@ -1347,9 +1367,11 @@ def _sec_provenance(res, tables):
     prov = res["provenance"]
     settings = pd.DataFrame([{"study": k, "settings": _settings_text(v)}
                              for k, v in prov["settings"].items()])
-    stage = prov["stage_seconds"]
-    times = pd.DataFrame([{"stage": k, "wall time (s)": round(v, 2)} for k, v in stage.items()]
-                         + [{"stage": "total", "wall time (s)": round(sum(stage.values()), 1)}])
+    stage, cpu = prov["stage_seconds"], prov["stage_cpu_seconds"]
+    times = pd.DataFrame([{"stage": k, "wall time (s)": round(v, 2), "CPU time (s)":
+                           round(cpu[k], 2)} for k, v in stage.items()]
+                         + [{"stage": "total", "wall time (s)": round(sum(stage.values()), 1),
+                             "CPU time (s)": round(sum(cpu.values()), 1)}])
     machine = prov["machine"]
     commit = (prov["git_commit"] or "unknown") + (" (with uncommitted changes)"
                                                   if prov["git_dirty"] else "")
@@ -1364,8 +1386,9 @@ def _sec_provenance(res, tables):
                    f"Profile **{prov['profile']}**; {prov['seeds']}.",
                    tables=(TableRef("settings", "Settings of each study in this profile.",
                                     settings),
-                           TableRef("stages", "Wall time of each stage on this machine (writing "
-                                    "the documents and the PDF not included).", times),
+                           TableRef("stages", "Wall and CPU time of each stage on this machine "
+                                    "(CPU: this process and its finished worker processes; "
+                                    "writing the documents and the PDF not included).", times),
                            TableRef("environment", "Source, machine and software.",
                                     pd.DataFrame(env))))
 
@@ -1393,9 +1416,40 @@ CITATION = ("Wang et al., *Topology Optimization Design and Dynamic Performance 
 def _meta(res):
     prov = res["provenance"]
     commit = (prov["git_commit"] or "unknown")[:10] + ("+" if prov["git_dirty"] else "")
+    load = prov["load_average"]
+    loads = (f", load {load['start']:.1f} at the start and {load['end']:.1f} at the end"
+             if load["start"] is not None and load["end"] is not None else "")
     return (f"Profile **{prov['profile']}**, built {prov['created']} in "
-            f"{prov['seconds']:.0f} s from commit {commit}. Every number and sentence below is "
-            "generated from `results.json`.")
+            f"{prov['seconds']:.0f} s wall ({prov['cpu_seconds']:.0f} s CPU on "
+            f"{prov['machine']['cpu_count']} cores{loads}) from commit {commit}. "
+            f"{_profile_note(prov['profile'])}Every number and sentence below is generated "
+            "from `results.json`.")
+
+
+def _profile_note(profile):
+    """What a profile other than 'full' leaves out, study by study, from :data:`PROFILES`."""
+    if profile == "full":
+        return ""
+    full, mine = PROFILES["full"], PROFILES[profile]
+    parts = []
+    for study, settings in mine.items():
+        diff = [f"{k} {_setting(k, v)} (full: {_setting(k, full[study][k])})"
+                for k, v in settings.items() if k in full[study] and full[study][k] != v]
+        if diff:
+            parts.append(f"{study}: {', '.join(diff)}")
+    left_out = (" It leaves out the topology search's PDD stage, and so the decomposition's "
+                "'best network + PDD' row."
+                if mine["topology"]["stage"] != full["topology"]["stage"] else "")
+    return (f"Against the full profile it uses fewer seeds, shorter runs and smaller "
+            f"searches: {'; '.join(parts)}.{left_out} ")
+
+
+def _setting(name, v):
+    """A setting for the profile note: seed tuples as their count, durations in s."""
+    if isinstance(v, (list, tuple)):
+        return _num(len(v))
+    text = v if isinstance(v, str) else _num(v)
+    return f"{text} {_SETTING_UNITS[name]}" if name in _SETTING_UNITS else text
 
 
 def _numbers(sections):

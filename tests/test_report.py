@@ -55,6 +55,21 @@ def test_provenance_records_machine_and_stage_times(results):
     assert list(stages) == list(report.STAGES) + ["figure files"]
     assert all(s >= 0 for s in stages.values())
     assert prov["seconds"] == pytest.approx(sum(stages.values()))
+    cpu = prov["stage_cpu_seconds"]
+    assert list(cpu) == list(stages) and all(c >= 0 for c in cpu.values())
+    assert prov["cpu_seconds"] == pytest.approx(sum(cpu.values())) and prov["cpu_seconds"] > 0
+    assert all(v is None or v >= 0 for v in prov["load_average"].values())
+
+
+def test_the_header_says_cpu_load_and_what_the_profile_leaves_out(built, results):
+    md = (built / "report.md").read_text()
+    head = md.split("Contents:", 1)[0]
+    prov = results["provenance"]
+    assert f"{prov['seconds']:.0f} s wall ({prov['cpu_seconds']:.0f} s CPU on " in head
+    assert "table2: seeds 3 (full: 100), duration 10 s (full: 200 s)" in head
+    quick = report._profile_note("quick")
+    assert "topology search's PDD stage" in quick and "max_elements 3 (full: 5)" in quick
+    assert report._profile_note("full") == ""
 
 
 def test_html_is_self_contained(built):

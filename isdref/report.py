@@ -1393,10 +1393,71 @@ def _sec_provenance(res, tables):
                                     pd.DataFrame(env))))
 
 
+def _sec_limitations(res, tables):
+    """What the models leave out and where each result stops holding, with the numbers of
+    this run where it measured them."""
+    t2 = res["table2"]["analysis"]["config"]
+    lin = {r["structure"]: r for r in res["linear"]}
+    unsettled = [n for n, r in lin.items() if 5.0 * r["slowest_decay_s"] > t2["duration"]]
+    items = [
+        "**Linear car, ideal elements.** Quarter, half and full cars are linear apart from the "
+        "damping law: an ideal inerter (no friction, backlash or parasitic damping), a linear "
+        "tyre that also pulls, no stroke limits, small angles on the vehicles. "
+        f"[Where linearity ends](#nonlinear) measures the damper's lag and the tyre's "
+        f"lift-off: {_nonlinear_sentence(res['nonlinear'])}.",
+        "**Ideal semi-active damper in the paper's comparison.** PDD and the baseline laws "
+        "switch within one solver step unless a lag is given; the baseline laws run with S4's "
+        "cmin and cmax, not tuned for themselves.",
+        "**Monte Carlo statistics.** Every interval is a 95 % interval of a mean over the "
+        f"road seeds ({_runs(t2['seeds'], t2['duration'])} in the Table 2 regression), "
+        "Student's t; changes are paired on common roads. A run starts at rest, so a mode "
+        "slower than a fifth of the run biases its mean"
+        + (f": here {', '.join(unsettled)} (see {_ref('tab-linear')})." if unsettled else "."),
+        "**Percentages do not depend on the road's roughness.** Every RMS of the linear closed "
+        "loop scales with sqrt(Gq), so the changes against S0 hold for every grade of the "
+        "filtered road at this speed; the damping laws keep their command when every "
+        "displacement scales, apart from their 1e-6 m/s dead band, so the semi-active "
+        "results scale the same way.",
+        "**The paper's numbers under our reading.** The S0 gap and every verdict depend on the "
+        "readings in [Interpretations chosen](#interpretations), eq. 14's road and eq. 23's "
+        "bounds above all.",
+        "**Searches are not certificates.** The topology search is a multi-start local search "
+        "over series-parallel networks; its passive limits are the least J1 found over every "
+        "positive-real admittance of a degree, not a proof.",
+    ]
+    return Section("limitations", "Assumptions and limitations",
+                   "\n".join(f"- {x}" for x in items))
+
+
+def _sec_reproduce(res, tables):
+    """The commands that rebuild this report and its main studies, from its provenance."""
+    prov = res["provenance"]
+    cfg = prov["settings"]
+    t2, top = cfg["table2"], cfg["topology"]
+    commit = prov["git_commit"] or "COMMIT   # unknown: this build was not in a git checkout"
+    lines = ["```sh",
+             "# in a clone of the isdref repository",
+             f"git checkout {commit}",
+             "make test                 # the suite that checks every engine and study",
+             f".venv/bin/isdref report --profile {prov['profile']} --out report",
+             f".venv/bin/isdref table2 --seeds {t2['seeds']} --duration {_num(t2['duration'])} "
+             "--json",
+             f".venv/bin/isdref topology --max-elements {top['max_elements']} --starts "
+             f"{top['starts']} --stage {top['stage']} --json",
+             "```"]
+    dirty = (" This build had uncommitted changes: the commit alone does not reproduce it."
+             if prov["git_dirty"] else "")
+    return Section("reproduce", "Reproduce",
+                   "Same seeds, same numbers, bit for bit (tested): the commands below rebuild "
+                   f"this report and its two main studies with this profile's settings "
+                   f"({_ref('tab-settings')}) and software ({_ref('tab-environment')}).{dirty}"
+                   "\n\n" + "\n".join(lines))
+
+
 SECTIONS = (_sec_findings, _sec_verdicts, _sec_interpretations, _sec_schematics, _sec_table1,
             _sec_table2, _sec_linear, _sec_crosscheck, _sec_fig4, _sec_fig5, _sec_fig6,
             _sec_fig7, _sec_controllers, _sec_nonlinear, _sec_standard, _sec_vehicle, _sec_topology,
-            _sec_design, _sec_provenance)
+            _sec_design, _sec_limitations, _sec_reproduce, _sec_provenance)
 """The report's sections in order: each builds one :class:`Section` from the results and
 the tables. Add a section by adding its builder here."""
 

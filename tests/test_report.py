@@ -204,6 +204,26 @@ def test_stationarity_is_judged_against_the_run_length(built, results):
     assert rows["S3"]["settles"] == "False" and rows["S0"]["settles"] == "True"
 
 
+def test_limitations_and_reproduce_sections(built, results):
+    # the reproduce commands are this run's settings and every one parses with the CLI
+    import shlex
+    md = (built / "report.md").read_text()
+    titles = re.findall(r"^## (.*)$", md, flags=re.M)
+    assert titles[-3:] == ["Assumptions and limitations", "Reproduce", "Provenance"]
+    lim = _section(md, "Assumptions and limitations")
+    assert "ideal inerter" in lim and "sqrt(Gq)" in lim and "95 % interval of a mean" in lim
+    rep = _section(md, "Reproduce")
+    t2 = results["provenance"]["settings"]["table2"]
+    assert f"isdref table2 --seeds {t2['seeds']} --duration 10 --json" in rep
+    assert f"git checkout {results['provenance']['git_commit']}" in rep
+    commands = [shlex.split(line.split("#")[0])[1:] for line in rep.splitlines()
+                if line.startswith(".venv/bin/isdref ")]
+    assert len(commands) == 3
+    parser = cli.make_parser()
+    for argv in commands:
+        parser.parse_args(argv)                    # an unknown flag would exit 2
+
+
 def test_findings_follow_the_results(results):
     # the summary is generated, never typed in: change the results and it changes
     res = copy.deepcopy(results)

@@ -308,7 +308,12 @@ def simulate_batch(setups, paths):
     """
     from .engine import THREADS, _pool
     setups = list(setups)
-    paths = np.ascontiguousarray(np.array([np.asarray(p, dtype=float) for p in paths]))
+    if not setups:
+        raise IsdrefError("a vehicle batch needs at least one setup and its path")
+    paths = [np.asarray(p, dtype=float) for p in paths]
+    if len({p.shape for p in paths}) > 1 or not all(np.all(np.isfinite(p)) for p in paths):
+        raise IsdrefError("a vehicle batch's paths must be finite and of one shape")
+    paths = np.ascontiguousarray(np.array(paths))
     su0 = setups[0]
     if len(paths) != len(setups) or any(_structure(su) != _structure(su0) for su in setups):
         raise IsdrefError("a vehicle batch takes one path per setup, every setup of one "
@@ -561,6 +566,10 @@ class MujocoVehicle:
         -------
         list of Run
         """
+        if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
+            raise IsdrefError(f"threads must be a positive integer, got {threads!r}")
+        if not len(paths):
+            raise IsdrefError("run_many needs at least one path")
         su, model = self.su, self.model
         bit = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
         model.opt.disableflags = (model.opt.disableflags & ~bit) if sensors else \

@@ -396,6 +396,12 @@ def test_a_vehicle_batch_gives_every_run_as_alone():
         alone = vehiclesim.simulate(s, p)
         assert np.array_equal(run.x, alone.x) and np.array_equal(run.c, alone.c)
     assert not np.array_equal(batch[0].x, batch[2].x)     # the values reach the kernel
+    with pytest.raises(IsdrefError, match="at least one"):
+        vehiclesim.simulate_batch([], [])
+    with pytest.raises(IsdrefError, match="finite and of one shape"):
+        vehiclesim.simulate_batch([su, su], [paths[0], paths[0][:, :-1]])
+    with pytest.raises(IsdrefError, match="finite and of one shape"):
+        vehiclesim.simulate_batch([su], [np.full_like(paths[0], np.nan)])
     with pytest.raises(IsdrefError, match="one structure"):
         vehiclesim.simulate_batch([su, vehiclesim.setup(model, "skyhook", ROAD.speed)],
                                   paths)
@@ -419,6 +425,9 @@ def test_mujoco_vehicle_native_callback_is_the_python_one_on_several_threads():
     assert not np.array_equal(both[0].x, both[1].x)
     with pytest.raises(IsdrefError, match="native"):
         mj.run_many(paths, native=False, threads=2)
+    for bad in (0, 1.5, True):
+        with pytest.raises(IsdrefError, match="positive integer"):
+            mj.run_many(paths, threads=bad)
 
 
 def test_a_step_beyond_rk4_accuracy_is_refused():

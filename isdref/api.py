@@ -72,7 +72,8 @@ class LinearResult:
     min_damping_freq_hz : float
         Frequency of that mode, Hz.
     hidden_modes_hz : list of float
-        Frequencies of the modes that nothing excites and nothing sees, Hz.
+        Frequencies of the modes that nothing excites and nothing sees, or that carry at
+        most ``linear.HIDDEN_TOL`` of every output's variance, Hz.
     parameters : dict
         Every value used, SI units.
     road : dict

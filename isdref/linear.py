@@ -17,12 +17,16 @@ J_i = sqrt(C_i P C_i^T) (eqs. 22-23), exactly.
 
 Stability and stationarity are judged on the modes that reach the outputs. Free
 integrators of the network (junction positions no spring holds) are already out
-of the realization (:mod:`isdref.realize`); if the remaining system still has
-modes with non-negative real part, it is reduced to its controllable-from-the-road
-and observable-from-the-outputs part (orthogonal staircase with rank tolerance
-``HIDDEN_TOL`` relative), and only that part must be stable: modes it drops are
-reported as hidden (for example the antisymmetric mode of two identical parallel
-branches, which nothing excites and nothing sees).
+of the realization (:mod:`isdref.realize`). A lightly damped mode (damping ratio
+below ``STATIONARY_DAMPING``) whose share of every output's variance is at most
+``HIDDEN_TOL`` is dropped, and a kept one gets the decay rate of the car's energy
+balance where the eigen-solver cannot resolve it (:func:`light_modes`). If the
+remaining system still has modes with non-negative real part, it is reduced to its
+controllable-from-the-road and observable-from-the-outputs part (orthogonal
+staircase with rank tolerance ``HIDDEN_TOL`` relative), and only that part must be
+stable. Modes dropped either way are reported as hidden (for example the
+antisymmetric mode of two identical parallel branches, which nothing excites and
+nothing sees).
 """
 from __future__ import annotations
 
@@ -31,16 +35,18 @@ from dataclasses import dataclass
 
 import control
 import numpy as np
-from scipy.linalg import expm
+from scipy.linalg import expm, schur, solve_sylvester
 
 from . import guards
 from .errors import IsdrefError, NumericalError
 from .networks import describe
 from .quartercar import OUTPUTS, build
+from .road import Road
 
 STATIONARY_DAMPING = 1e-3     # below this smallest modal damping ratio: not meaningfully stationary
 LYAP_RESIDUAL = 1e-9          # relative residual of an accepted Lyapunov solution
-HIDDEN_TOL = 1e-9             # relative rank tolerance of the controllability/observability staircase
+HIDDEN_TOL = 1e-9             # relative rank tolerance of the staircase, and the variance share of a
+                              # lightly damped mode below which it is hidden
 
 
 def road_to_outputs(car, c):
@@ -170,6 +176,183 @@ def minimal_part(A, B, C):
     return Am, Bm, Cm, np.array(lam_all)
 
 
+@dataclass(frozen=True)
+class LightModes:
+    """The car's lightly damped modes (damping ratio below ``STATIONARY_DAMPING``), their
+    decay rates from the energy balance and what the outputs carry of them.
+
+    Attributes
+    ----------
+    lam : ndarray of complex
+        Their eigenvalues from the eigen-solver (1/s), both of each pair.
+    sigma : ndarray
+        Decay rates -Re lambda from the energy balance (1/s; 0 for a lossless mode).
+    hidden : ndarray of bool
+        Dropped: its share of every output's stationary variance is at most
+        ``HIDDEN_TOL``.
+    """
+
+    lam: np.ndarray
+    sigma: np.ndarray
+    hidden: np.ndarray
+
+    def corrected(self):
+        """Kept modes whose eigen-solver real part is off the energy balance's by more
+        than 1e-6 relative (a damping below the solver's round-off)."""
+        off = ~self.hidden & (self.sigma > 0) & ~(np.abs(self.lam.real + self.sigma)
+                                                  <= 1e-6 * self.sigma)
+        return self.lam[off], self.sigma[off]
+
+
+def light_modes(energy, A, B, C, spectrum=None, reference=None):
+    """Find the lightly damped modes and decide which of them no output feels.
+
+    A mode with damping ratio below ``STATIONARY_DAMPING`` is hidden when its share of
+    every output's stationary variance is at most ``HIDDEN_TOL``, so that dropping it
+    changes every RMS by about 1e-9 relative or less (the accuracy the Lyapunov check
+    accepts). A mode's share is the area of its resonance: for eigenvectors v, w
+    (w v = 1), input power p = (w B) S(omega) (w B)^H at its frequency and decay rate
+    sigma, abs(C v)^2 p / (2 sigma) per pole, so the decision is continuous in the
+    element values, unlike a rank test. sigma comes from the energy balance
+    (:func:`isdref.realize.energy`), which resolves damping ratios far below the
+    eigen-solver's round-off: a ladder of springs ending in an inerter couples its
+    mode to the car by a factor that shrinks geometrically with its length, and its
+    damping ratio is 3e-11 at 20 stages.
+
+    Parameters
+    ----------
+    energy : tuple or callable
+        (Q, G, cd) of the car with its dampers fixed (:meth:`QuarterCar.energy`), over
+        the first states of A, or a function that returns them (called only when there
+        is a lightly damped mode).
+    A, B, C : ndarray
+        The system; inputs of B with two-sided power spectral density `spectrum`.
+    spectrum : callable, optional
+        S(omega) (rad/s) -> (n_in, n_in) Hermitian matrix; None: unit white noise.
+    reference : callable, optional
+        (A, B, C) -> the stationary variance of each output of C (default: the
+        Lyapunov solution for unit white noise).
+
+    Returns
+    -------
+    LightModes or None
+        None when there is no lightly damped mode, no other mode to compare it with, or
+        the eigenvectors are too ill-conditioned to trust (a defective matrix: the rank
+        staircase of :func:`minimal_part` decides).
+    """
+    lam, V = np.linalg.eig(A)
+    mag = np.abs(lam)
+    light = ~(-lam.real >= STATIONARY_DAMPING * mag)
+    if not light.any() or light.all() or not np.linalg.cond(V) < 1e10:
+        return None
+    Wl = np.linalg.inv(V)
+    Q, G, cd = energy() if callable(energy) else energy
+    n = Q.shape[0]
+    idx = np.flatnonzero(light)
+    sigma = np.zeros(idx.size)
+    share = np.zeros((idx.size, C.shape[0]))
+    for m, i in enumerate(idx):
+        v = V[:n, i]
+        sigma[m] = float(cd @ np.abs(G @ v) ** 2) / float(np.real(v.conj() @ Q @ v))
+        b = Wl[i] @ B
+        S = np.eye(B.shape[1]) if spectrum is None else spectrum(abs(lam[i].imag))
+        if lam[i].imag < 0 and spectrum is not None:
+            S = S.conj()
+        p = float(np.real(b @ S @ b.conj()))
+        share[m] = np.abs(C @ V[:, i]) ** 2 * p / (2 * sigma[m]) if sigma[m] > 0 else np.inf
+    finite = np.all(np.isfinite(share), axis=1)
+    hidden = np.zeros(idx.size, dtype=bool)
+    if finite.any():
+        try:
+            An, Bn, Cn = _drop(A, B, C, lam[idx])
+        except NumericalError:                              # inseparable: nothing is hidden
+            return LightModes(lam[idx], sigma, hidden)
+        var = (reference or _white_variance)(An, Bn, Cn)
+        total = var + share[finite].sum(axis=0)             # what the outputs carry
+        # an output that carries nothing (roll on identical tracks) is judged against
+        # its round-off: eps times its row's norm^2 times the largest state variance
+        rows = np.sum(np.abs(C) ** 2, axis=1)
+        scale = np.max(np.where(rows > 0, total / np.where(rows > 0, rows, 1.0), 0.0))
+        floor = np.finfo(float).eps * rows * scale
+        hidden = finite & np.all(share <= HIDDEN_TOL * total + floor, axis=1)
+        for m in np.flatnonzero(hidden):                    # a pair goes together
+            if not hidden[np.argmin(np.abs(lam[idx] - lam[idx[m]].conjugate()))]:
+                hidden[m] = False
+    return LightModes(lam[idx], sigma, hidden)
+
+
+def _white_variance(A, B, C):
+    """Stationary variance of each output of (A, B, C) under unit white noise."""
+    return np.einsum("ij,jk,ik->i", C, control.lyap(A, B @ B.T), C)
+
+
+def _drop(A, B, C, lam):
+    """(A, B, C) without the modes `lam`: ordered real Schur form, then the coupling block
+    removed by a Sylvester equation (a similarity), so the kept part is exact."""
+    rest = list(np.linalg.eigvals(A))
+    for x in lam:                                           # the kept eigenvalues
+        rest.pop(int(np.argmin(np.abs(np.array(rest) - x))))
+    rest = np.array(rest)
+    n, k = A.shape[0], rest.size
+
+    def kept(re, im):
+        x = complex(re, im)
+        return bool(k) and np.min(np.abs(rest - x)) < np.min(np.abs(lam - x))
+
+    T, Z, sdim = schur(A, output="real", sort=kept)
+    if sdim != k:
+        raise NumericalError(f"separating {lam.size} lightly damped modes from the car failed "
+                             f"(kept {sdim} of {k} states)")
+    X = solve_sylvester(T[:k, :k], -T[k:, k:], -T[:k, k:])
+    ZB = Z.T @ B
+    return T[:k, :k], ZB[:k] - X @ ZB[k:], C @ Z[:, :k]
+
+
+def _redamp(A, B, C, lam, sigma):
+    """(A, B, C) in real Schur coordinates with the real part of each mode `lam` set to
+    -sigma: a shift of its diagonal block, a change of A within the eigen-solver's
+    round-off that gives the mode the damping the energy balance finds."""
+    T, Z = schur(A, output="real")
+    T = T.copy()
+    i = 0
+    while i < T.shape[0]:
+        w = 2 if i + 1 < T.shape[0] and T[i + 1, i] != 0.0 else 1
+        mu = np.linalg.eigvals(T[i:i + w, i:i + w])[0]
+        for l, s in zip(lam, sigma):
+            if abs(l - mu) <= 1e-9 * abs(mu) or abs(l.conjugate() - mu) <= 1e-9 * abs(mu):
+                T[range(i, i + w), range(i, i + w)] += -s - mu.real
+                break
+        i += w
+    return T, Z.T @ B, C @ Z
+
+
+def settle(energy, A, B, C, spectrum=None, reference=None):
+    """The system a car's stationary statistics come from: lightly damped modes that no
+    output feels dropped, dampings the eigen-solver cannot resolve set from the energy
+    balance (arguments as :func:`light_modes`).
+
+    Returns
+    -------
+    A, B, C : ndarray
+    hidden : ndarray of complex
+        The dropped eigenvalues (1/s).
+    damped : bool or None
+        True when every kept lightly damped mode decays by the energy balance (the
+        system is stable), None when that balance did not decide (use the eigenvalues).
+    light : LightModes or None
+    """
+    light = light_modes(energy, A, B, C, spectrum, reference)
+    if light is None:
+        return A, B, C, np.zeros(0, dtype=complex), None, None
+    if light.hidden.any():
+        A, B, C = _drop(A, B, C, light.lam[light.hidden])
+    lam, sigma = light.corrected()
+    if lam.size:
+        A, B, C = _redamp(A, B, C, lam, sigma)
+    kept = light.sigma[~light.hidden]
+    return A, B, C, light.lam[light.hidden], (True if np.all(kept > 0) else None), light
+
+
 def _context(car, c, road):
     """The case named in error messages."""
     return f"{car.name} with c = {c:g} N s/m on a {road.describe()}"
@@ -180,13 +363,14 @@ def _stationary_system(car, c, road):
     sys = noise_to_outputs(car, c, road)
     A, B, C = sys.A, sys.B, sys.C
     guards.check_spread(np.linalg.eigvals(A), _context(car, c, road))
-    if _is_stable(A):
-        return A, B, C, np.zeros(0)
+    A, B, C, quiet, damped, _ = settle(lambda: car.energy(c), A, B, C)
+    if damped or _is_stable(A):
+        return A, B, C, quiet
     A, B, C, hidden = minimal_part(A, B, C)
     if not _is_stable(A):
         raise NumericalError(f"{_context(car, c, road)} has no stationary state: "
                              + _unstable_modes(np.linalg.eigvals(A), A))
-    return A, B, C, hidden
+    return A, B, C, np.concatenate((quiet, hidden))
 
 
 def stationary_rms(car, c, road):
@@ -282,7 +466,8 @@ class Modes:
         False when ``min_damping_ratio < STATIONARY_DAMPING``: the Lyapunov RMS
         exists but a finite simulation approaches it only after ~1/(zeta omega) s.
     hidden_hz : list of float
-        Frequencies of modes that neither the road excites nor the outputs see.
+        Frequencies of modes that neither the road excites nor the outputs see, or that
+        carry at most ``HIDDEN_TOL`` of every output's variance (:func:`light_modes`).
     slowest_decay_s : float
         The longest decay time 1 / (-Re lambda) over those modes, s (inf when not
         stable): a run approaches its stationary statistics only when it is several of
@@ -297,22 +482,34 @@ class Modes:
     slowest_decay_s: float
 
 
-def modes(car, c):
-    """Eigen-analysis of the quarter car with a fixed damper `c` in N s/m."""
+def modes(car, c, road=None):
+    """Eigen-analysis of the quarter car with a fixed damper `c` in N s/m over the modes
+    that reach its outputs on `road` (the default :class:`Road` when None), decided as
+    :func:`stationary_rms` decides them (:func:`light_modes`)."""
     A, B = car.dynamics(c)
     Cy, _ = car.output_matrices(c)
-    hidden = np.zeros(0)
-    if not _is_stable(A):
-        A, B, Cy, hidden = minimal_part(A, B, Cy)
+    *_, damped, light = settle(lambda: car.energy(c),
+                               *noise_system(car, c, road or Road(), check=False))
+    hidden = np.zeros(0, dtype=complex)
+    if light is not None and light.hidden.any():
+        hidden = light.lam[light.hidden]
+        A, B, Cy = _drop(A, B, Cy, hidden)
+    if not (damped or _is_stable(A)):
+        A, B, Cy, staircase = minimal_part(A, B, Cy)
+        hidden = np.concatenate((hidden, staircase))
     lam = np.linalg.eigvals(A)
     if lam.size == 0:
         raise NumericalError(f"with the damper at c = {c:g} N s/m no mode of the car reaches its "
                              "outputs at the rank tolerance of the hidden-mode test: element "
                              "values too far apart for double precision")
+    if light is not None:                                   # dampings the solver cannot resolve
+        for l, sg in zip(*light.corrected()):
+            i = int(np.argmin(np.abs(lam - l)))
+            lam[i] = complex(-sg, lam[i].imag)
     mag = np.abs(lam)
     zeta = np.where(mag > 0, -lam.real / np.where(mag > 0, mag, 1.0), 0.0)
     k = int(np.argmin(zeta))
-    stable = _is_stable(A)
+    stable = bool(damped) or _is_stable(A)
     return Modes(stable, float(zeta[k]), float(mag[k] / (2 * np.pi)),
                  bool(stable and zeta[k] >= STATIONARY_DAMPING),
                  sorted({round(float(abs(x)) / (2 * np.pi), 6) for x in hidden}),
@@ -380,7 +577,7 @@ def summary(layout, values, damping, road, vehicle=None):
         car = build(car.layout, {**values, car.layout.controlled: damping}, vehicle)
     c = car.c
     rms = stationary_rms(car, c, road)
-    m = modes(car, c)
+    m = modes(car, c, road)
     return {
         "structure": car.name,
         "expression": car.layout.expression,

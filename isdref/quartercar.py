@@ -179,6 +179,13 @@ class QuarterCar:
         real = realize.realize(self.mech, values, check=False)
         return dataclasses.replace(self, params={**self.params, **changes}, real=real)
 
+    def energy(self, c):
+        """:func:`realize.energy` of the car with the controlled damper at `c` N s/m (its
+        row last): Q (n, n), G (n_dampers, n), cd (n_dampers,)."""
+        Q, G, cd = realize.energy(self.mech, self.real)
+        v = self.real.node_vel[0] - self.real.node_vel[1]
+        return Q, np.vstack([G, v]), np.append(cd, c)
+
     def dynamics(self, c):
         """x' = A x + B z_r with the controlled damper fixed at `c` N s/m (eq. 1)."""
         A, B, _, _ = closed_loop(self.real.A, self.real.B, *self.measure(), c)

@@ -464,6 +464,49 @@ def realize(mech, values=None, check=True):
                         "free": st.n_free}, t, st.T, tuple(D), tuple(F), tuple(S), Ps, W)
 
 
+def energy(mech, real):
+    """Stored energy and damper dissipation of a realized mechanism as forms in its state.
+
+    E = x^T Q x / 2 (the masses Mg and the stiffness Kg on the generalized coordinates,
+    every spring and inerter of the network) and P = sum_e c_e (g_e x)^2, the power the
+    network's dampers dissipate. Without inputs dE/dt = -P along every solution, so an
+    eigenmode (v, lambda) has Re lambda = -P(v) / (v^H Q v) exactly: a sum of squares
+    that keeps its relative accuracy where an eigen-solver's absolute round-off (about
+    eps times the norm of A) hides a very light damping.
+
+    Parameters
+    ----------
+    mech : Mechanism
+    real : Realization
+        Its realization.
+
+    Returns
+    -------
+    Q : ndarray, (n, n)
+        Energy form, J per (state unit)^2.
+    G : ndarray, (n_dampers, n)
+        Relative velocity of each damper of the network per state (m/s).
+    cd : ndarray, (n_dampers,)
+        Their coefficients, N s/m.
+    """
+    n, ng = real.n, real.ng
+    pos, vel = np.zeros((ng, n)), np.zeros((ng, n))
+    pos[:, :ng] = np.eye(ng)
+    vel[np.arange(ng), real.vel_index[:ng]] = 1.0
+    Q = vel.T @ mech.Mg @ vel + pos.T @ mech.Kg @ pos
+    G, cd = [np.zeros(n)], [0.0]
+    for e in mech.edges:
+        dpos, dvel = real.node_pos[e.i] - real.node_pos[e.j], real.node_vel[e.i] - real.node_vel[e.j]
+        if e.element.kind == "spring":
+            Q += e.element.value * np.outer(dpos, dpos)
+        elif e.element.kind == "inerter":
+            Q += e.element.value * np.outer(dvel, dvel)
+        else:
+            G.append(dvel)
+            cd.append(e.element.value)
+    return Q, np.array(G), np.array(cd, dtype=float)
+
+
 def _block(X, n):
     out = np.zeros((n, n))
     out[:X.shape[0], :X.shape[1]] = X

@@ -461,6 +461,13 @@ class VehicleModel:
         C, Dr, Du = self.output_matrices()
         return self.real.A + self.real.B[:, nc:] @ K, self.real.B[:, :nc], C + Du @ K, Dr
 
+    def energy(self, c):
+        """:func:`realize.energy` of the vehicle with every controlled damper fixed, c (nc,)
+        in N s/m (their rows last): Q (n, n), G (n_dampers, n), cd (n_dampers,)."""
+        Q, G, cd = realize.energy(self.mech, self.real)
+        Cm, _ = self.corner_rows()
+        return Q, np.vstack([G, Cm[:, Row.V]]), np.concatenate([cd, np.asarray(c, dtype=float)])
+
     def output_names(self):
         """Names of the rows of :meth:`closed`."""
         out = [f"{q}_{c.name}" for c in self.vehicle.corners for q in OUTPUTS]

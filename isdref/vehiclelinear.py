@@ -171,31 +171,54 @@ def rms_spectral(model, c, road, tracks="correlated"):
                     np.sqrt(np.maximum(total, 0.0)).tolist()))
 
 
-def stationary_closed(model, c):
+def stationary_closed(model, c, road=None, tracks="correlated"):
     """(A, B, C, D) of the car with fixed dampers (:meth:`~isdref.vehicle.VehicleModel.closed`)
     over the modes the roads reach and the outputs see, refused unless those are stable.
 
-    As for the quarter car (:func:`isdref.linear.minimal_part`): a mode that no road
-    input excites and no output sees (the antisymmetric mode of two identical parallel
-    branches of a strut) is hidden, and only the rest must be stable.
+    As for the quarter car (:func:`isdref.linear.light_modes`, then
+    :func:`isdref.linear.minimal_part`): given the road, a lightly damped mode that
+    carries at most ``linear.HIDDEN_TOL`` of every output's variance on it (from the
+    corners' cross-spectrum, delay and coherence included) is hidden, and a kept one
+    gets the energy balance's decay rate where the eigen-solver cannot resolve it; a
+    mode that no road input excites and no output sees (the antisymmetric mode of two
+    identical parallel branches of a strut) is hidden; only the rest must be stable.
 
     Raises
     ------
     NumericalError
         A mode the outputs see is undamped or growing: no stationary RMS.
     """
-    from .linear import minimal_part
+    from .linear import minimal_part, settle
     A, B, C, D = model.closed(np.asarray(c, dtype=float))
+    damped = None
+    if road is not None:
+        A, B, C, _, damped, _ = settle(
+            lambda: model.energy(c), A, B, C, _corner_spectrum(model, road, tracks),
+            lambda An, Bn, Cn: _variance(model, An, Bn, Cn, D, road, tracks)[:C.shape[0]])
     lam = np.linalg.eigvals(A)
-    if not np.all(lam.real < 0):
+    if not (damped or np.all(lam.real < 0)):
         A, B, C, _ = minimal_part(A, B, C)
         lam = np.linalg.eigvals(A)
-    if not np.all(lam.real < 0):
-        worst = lam[np.argmax(lam.real)]
-        raise NumericalError(f"the vehicle with dampers {np.round(c, 3).tolist()} N s/m has "
-                             f"an undamped or unstable mode (eigenvalue {worst:.4g}): no "
-                             "stationary RMS")
+        if not np.all(lam.real < 0):
+            worst = lam[np.argmax(lam.real)]
+            raise NumericalError(f"the vehicle with dampers {np.round(c, 3).tolist()} N s/m "
+                                 f"has an undamped or unstable mode (eigenvalue {worst:.4g}): "
+                                 "no stationary RMS")
     return A, B, C, D
+
+
+def _corner_spectrum(model, road, tracks):
+    """S(omega): the corners' two-sided cross-spectral density (m^2 s/rad per 2 pi; G/2 of
+    eq. (1) with the delays), for :func:`isdref.linear.light_modes`."""
+    rear = np.array([k.rear for k in model.vehicle.corners], dtype=float)
+    tau = rear * model.vehicle.wheelbase / road.speed
+
+    def spectrum(omega):
+        f = omega / (2 * np.pi)
+        gam = _coherence_matrix(model, road, tracks, np.array([f]))[0]
+        return 0.5 * road.psd(f) * np.exp(-1j * omega * (tau[:, None] - tau[None, :])) * gam
+
+    return spectrum
 
 
 def _road_states(model, road, tracks):
@@ -247,7 +270,18 @@ def rms(model, c, road, tracks="correlated"):
     """
     check_road(road)
     c = np.asarray(c, dtype=float)
-    A, B, C, D = stationary_closed(model, c)
+    A, B, C, D = stationary_closed(model, c, road, tracks)
+    var, e = _variance(model, A, B, C, D, road, tracks, scaled=True)
+    names = model.output_names() + [w for w, _, _ in weighted_outputs(model)]
+    rms = np.ldexp(np.sqrt(np.maximum(var, 0.0)), e)
+    guards.check_finite(rms, "the vehicle's stationary RMS")
+    return dict(zip(names, rms.tolist()))
+
+
+def _variance(model, A, B, C, D, road, tracks, scaled=False):
+    """Stationary variance of every output of the closed car (A, B, C, D) and of the
+    weighted outputs (closed form of eq. (1), module docstring); with `scaled`, the
+    variance per (2^e)^2 and e (an exact scaling that keeps the solve in range)."""
     v = model.vehicle
     Ar, Br, Cr = _road_states(model, road, tracks)
     n, nr, nc = A.shape[0], Ar.shape[0], len(v.corners)
@@ -300,10 +334,7 @@ def rms(model, c, road, tracks="correlated"):
            + 2.0 * np.diag(cross))
     if guards.exceeds(-var, 1e-12 * np.max(np.abs(var))):
         raise NumericalError("negative variance from the vehicle's covariance: ill-conditioned")
-    names = model.output_names() + [w for w, _, _ in weighted]
-    rms = np.ldexp(np.sqrt(np.maximum(var, 0.0)), e)
-    guards.check_finite(rms, "the vehicle's stationary RMS")
-    return dict(zip(names, rms.tolist()))
+    return (var, e) if scaled else np.ldexp(var, 2 * e)
 
 
 def modes(model, c):

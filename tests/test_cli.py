@@ -100,7 +100,11 @@ def test_simulate_json_with_band():
         assert lo <= res[k] <= hi
     assert {"frac_at_cmin", "frac_between", "frac_at_cmax", "switches_per_s",
             "jerk_rms"} <= set(res["controller_stats"])
-    assert res["weak_mode"]["freq_hz"] == pytest.approx(0.171, abs=1e-3)   # k4 = 5 N/m
+    # S4's 0.17 Hz mode (k4 = 5 N/m) carries 6e-10 of its outputs' variance: hidden, no
+    # warning; S2's 3.59 Hz mode carries most of J1 at every damper setting
+    assert res["weak_mode"] is None
+    s2 = json.loads(run("simulate", "S2", "--duration", "2", "--json").stdout)
+    assert s2["weak_mode"]["freq_hz"] == pytest.approx(3.591, abs=1e-3)
 
 
 def test_simulate_defaults_and_human_output():

@@ -255,6 +255,11 @@ class _Matrices:
 
     def __init__(self, A):
         self.A = np.asarray(A, dtype=float)
+        self.real = types.SimpleNamespace(translation=np.zeros(self.A.shape[0]))
+
+    def energy(self, c):               # no damper the energy balance sees: nothing dropped
+        n = self.A.shape[0]
+        return np.eye(n), np.zeros((1, n)), np.zeros(1)
 
     def dynamics(self, c):
         return self.A, np.ones((self.A.shape[0], 1))
@@ -675,3 +680,68 @@ def test_standard_error_of_a_case_without_stationary_state_is_refused():
                                                  r"stationary state: a mode at 1\.2483 Hz "
                                                  r"with real part 0 1/s \(undamped\)"):
             fn()
+
+
+@pytest.mark.parametrize("case", NAMES + INSIDE, ids=lambda c: c if isinstance(c, str) else c[0])
+def test_energy_balance_gives_every_mode_its_decay_rate(case):
+    # Re lambda = -sum_e c_e abs(g_e v)^2 / v^H Q v for every eigenmode (power balance);
+    # where the eigen-solver resolves the damping both agree to round-off
+    car = _car(case)
+    c = car.c if car.layout.controlled else 0.0
+    A, _ = car.dynamics(c)
+    Q, G, cd = car.energy(c)
+    lam, V = np.linalg.eig(A)
+    for l, v in zip(lam, V.T):
+        sigma = float(cd @ np.abs(G @ v) ** 2) / float(np.real(v.conj() @ Q @ v))
+        if -l.real > 1e-6 * abs(l):
+            assert sigma == pytest.approx(-l.real, rel=1e-8)
+
+
+def _ladder(n):
+    """k1 | c | (k2 + (k3 | (k4 + ... (k_{n+1} | b)))): lossless springs that couple one
+    inerter's mode to the car by a factor shrinking geometrically with n."""
+    e = "b"
+    for i in range(n, 0, -1):
+        e = f"(k{i + 1}{' + ' if i % 2 else ' | '}{e})"
+    vals = {f"k{i}": 22000.0 for i in range(1, n + 2)}
+    return quartercar.build("k1 | c | " + e, {**vals, "b": 100.0, "c": 1000.0})
+
+
+def test_ladder_verdict_is_continuous_in_its_length():
+    # the audit's family (issue 26): 'not stationary' up to 26 stages, exit 3 for 28-34,
+    # 'stationary, hidden' from 40, decided by a rank tolerance. Now every length has
+    # an answer: the mode's share of the outputs decides (about 1e-9 at 25 stages), its
+    # damping comes from the energy balance where the eigen-solver cannot resolve it
+    # (damping ratio 5e-12 at 22 stages), and every RMS equals a 40-digit Lyapunov
+    # solution of the same matrices to the 1e-9 that dropping a mode may cost
+    from test_exact import _reference_rms
+    verdicts = []
+    for n in (14, 20, 22, 24, 26, 30, 40):
+        car = _ladder(n)
+        J = linear.stationary_rms(car, car.c, Road())
+        ref = _reference_rms(*linear.noise_system(car, car.c, Road()))
+        got = np.array([J["J1"], J["J2"], J["J3"]])
+        assert np.all(np.abs(got - ref) <= 1e-9 * ref), (n, got / ref - 1)
+        m = linear.modes(car, car.c, Road())
+        assert m.stable
+        verdicts.append((m.stationary, m.hidden_hz))
+    assert verdicts[:4] == [(False, [])] * 4
+    assert verdicts[4:] == [(True, [3.002792])] * 3
+
+
+def test_a_mode_the_outputs_barely_feel_is_hidden_and_costs_under_1e_9():
+    # S4's 0.17 Hz mode (k4 = 5 N/m all but disconnects its network) carries 6e-10 of
+    # the working space's variance: hidden, and S4 settles in a few of its 0.74 s decay
+    # times; S2's 3.6 Hz mode (damping ratio 7e-7) carries most of J1: kept, so S2 does
+    # not settle. Both against the 40-digit reference of the full matrices (S2's kept
+    # mode is solved as before: python-control's Lyapunov solver reaches 1.4e-9 there).
+    from test_exact import _reference_rms
+    for name, stationary, hidden, tol in (("S4", True, [0.170813], 1e-9),
+                                          ("S2", False, [], 1e-8)):
+        car = quartercar.build(name)
+        m = linear.modes(car, 1000.0, Road())
+        assert (m.stationary, m.hidden_hz) == (stationary, hidden)
+        J = linear.stationary_rms(car, 1000.0, Road())
+        ref = _reference_rms(*linear.noise_system(car, 1000.0, Road()))
+        assert np.abs(np.array([J["J1"], J["J2"], J["J3"]]) / ref - 1).max() <= tol
+    assert linear.modes(quartercar.build("S4"), 1000.0).slowest_decay_s < 1.0

@@ -115,8 +115,10 @@ def test_full_car_with_two_identical_branches_is_the_doubled_branch():
         # solve of ~30 states leaves variances of up to ~n^2 eps of the largest angular
         # one, so roll's RMS is at most sqrt(1e3 eps) = 4.7e-7 of pitch (an excited roll,
         # with different tracks, is ~1e-1 of it)
+        # (both cars also drop a 0.64 Hz left-right mode that identical tracks cannot
+        # excite: in Schur coordinates roll is then round-off, not an exact 0)
         round_off = math.sqrt(1e3 * np.finfo(float).eps) * r1["pitch_acc"]
-        tol = 1e-8 * r1[k] if r1[k] > 0 else round_off
+        tol = round_off if k.startswith("roll") else 1e-8 * r1[k]
         assert abs(r2[k] - r1[k]) <= tol, k
     # on identical tracks each corner of wang2024_full is the paper's quarter car
     car = quartercar.build("k1 | c | (k2 + b) | (k3 + b2)", vals)

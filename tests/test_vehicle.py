@@ -222,18 +222,22 @@ def test_decoupled_half_car_is_the_quarter_car(strut, law):
     assert _nrmse(mine, q) < 1e-9
 
 
-def test_linear_reference_reduces_to_the_quarter_car_and_the_half_car():
+@pytest.mark.parametrize("name, rel", [("S3", 1e-11), ("S4", 1e-9)])
+def test_linear_reference_reduces_to_the_quarter_car_and_the_half_car(name, rel):
     # closed-form RMS: decoupled half car = quarter car (Lyapunov of eq. 1), full car on
-    # identical tracks = half car, to round-off
-    qc = quartercar.build("S4")
+    # identical tracks = half car, to round-off. S4's 0.17 Hz mode carries 6e-10 of the
+    # working space's variance: every car drops it as hidden, each within 1e-9 of the
+    # full solution, but in its own coordinates (road-relative for the quarter car,
+    # absolute for the vehicles), so the quarter and half cars differ by 9e-11 there
+    qc = quartercar.build(name)
     J = linear.stationary_rms(qc, qc.c, ROAD)
-    half = vehicle.build(vehicle.load("wang2024_half").with_strut("S4"))
-    full = vehicle.build(vehicle.load("wang2024_full").with_strut("S4"))
+    half = vehicle.build(vehicle.load("wang2024_half").with_strut(name))
+    full = vehicle.build(vehicle.load("wang2024_full").with_strut(name))
     h = vehiclelinear.rms(half, half.fixed_dampers(), ROAD, "identical")
     f = vehiclelinear.rms(full, full.fixed_dampers(), ROAD, "identical")
     for k, j in (("body_acc", "J1"), ("travel", "J2"), ("tire_load", "J3")):
-        assert h[f"{k}_F"] == pytest.approx(J[j], rel=1e-11)
-        assert h[f"{k}_R"] == pytest.approx(J[j], rel=1e-11)
+        assert h[f"{k}_F"] == pytest.approx(J[j], rel=rel)
+        assert h[f"{k}_R"] == pytest.approx(J[j], rel=rel)
         for corner in ("FL", "FR", "RL", "RR"):
             assert f[f"{k}_{corner}"] == pytest.approx(h[f"{k}_{corner[0]}"], rel=1e-11)
     for k in ("heave_acc", "pitch_acc", "seat_acc", "seat_wk", "pitch_we"):
@@ -509,3 +513,22 @@ def test_cli_inspect_names_a_vehicle_model_for_what_it_is():
     out = _cli("inspect", str(vehiclemjcf.MODEL_DIR / "wang2024_full.xml"))
     assert out.returncode == 2 and "a half or full car" in out.stderr
     assert len(out.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("n", [22, 30])
+def test_a_mode_below_the_solvers_round_off_is_decided_alike_on_every_car(n):
+    # the ladder k1 | c | (k2 + (k3 | ... b)) of issue 26: its mode's damping ratio (5e-12
+    # at 22 stages) is below the eigen-solver's round-off, kept there and hidden at 30;
+    # the half car decides as the quarter car does (one rule, linear.settle) and agrees
+    # with it to the 1e-9 that a kept mode this light or a dropped one may cost
+    e = "b"
+    for i in range(n, 0, -1):
+        e = f"(k{i + 1}{' + ' if i % 2 else ' | '}{e})"
+    expr, vals = "k1 | c | " + e, {**{f"k{i}": 22000.0 for i in range(1, n + 2)},
+                                   "b": 100.0, "c": 1000.0}
+    qc = quartercar.build(expr, vals)
+    J = linear.stationary_rms(qc, qc.c, ROAD)
+    half = vehicle.build(vehicle.load("wang2024_half").with_strut(expr, vals, "c"))
+    h = vehiclelinear.rms(half, half.fixed_dampers(), ROAD, "identical")
+    for k, j in (("body_acc", "J1"), ("travel", "J2"), ("tire_load", "J3")):
+        assert h[f"{k}_F"] == pytest.approx(J[j], rel=1e-9)

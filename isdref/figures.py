@@ -14,6 +14,7 @@ from matplotlib.ticker import AutoMinorLocator, MaxNLocator
 from scipy.signal import csd, welch
 
 from . import engine, linear, paper, quartercar
+from .claims import Claim
 from .controllers import LAWS
 from .road import Road
 
@@ -134,23 +135,20 @@ def verdict_c5(d):
         "J3 falls as cmax grows (quickly, then flat)": _trend(J3[star_row]) >= 0.6,
     }
     n_ok = sum(checks.values())
-    verdict = ("reproduced" if n_ok == len(checks) else
-               "partly reproduced" if n_ok else "not reproduced")
     failed = [k for k, v in checks.items() if not v]
-    return {"claim": "C5", "text": paper.claims()["C5"]["text"], "verdict": verdict,
-            "ours": {"J1 argmin cmin at cmax max (N s/m)": float(cmin[i_min]),
-                     "J1 global argmin cmax (N s/m)": float(cmax[gj]),
-                     "J1 global argmin cmin (N s/m)": float(cmin[gi]),
-                     "checks": checks},
-            "paper": {"J1 argmin cmin at cmax max (N s/m)": paper.claims()["C5"]["cmin_at_J1_min"]},
-            "explanation": f"{n_ok} of {len(checks)} trends hold on the {len(cmax)} x "
-                           f"{len(cmin)} grid of cmax x cmin"
-                           + (": every one" if not failed else "; not: " + "; ".join(failed)),
-            "summary": f"{n_ok} of {len(checks)} Fig. 4 trends hold; J1 is lowest at cmin = "
-                       f"{cmin[i_min]:g} N s/m with cmax at its limit (paper: about "
-                       f"{paper.claims()['C5']['cmin_at_J1_min']:g})"
-                       + ("" if not failed else "; not: " + "; ".join(failed)),
-            "where": "Figure 4"}
+    return Claim(
+        "C5", checks,
+        {"J1 argmin cmin at cmax max (N s/m)": float(cmin[i_min]),
+         "J1 global argmin cmax (N s/m)": float(cmax[gj]),
+         "J1 global argmin cmin (N s/m)": float(cmin[gi])},
+        {"J1 argmin cmin at cmax max (N s/m)": paper.claims()["C5"]["cmin_at_J1_min"]},
+        f"{n_ok} of {len(checks)} trends hold on the {len(cmax)} x {len(cmin)} grid of cmax x "
+        "cmin" + (": every one" if not failed else "; not: " + "; ".join(failed)),
+        summary=f"{n_ok} of {len(checks)} Fig. 4 trends hold; J1 is lowest at cmin = "
+                f"{cmin[i_min]:g} N s/m with cmax at its limit (paper: about "
+                f"{paper.claims()['C5']['cmin_at_J1_min']:g})"
+                + ("" if not failed else "; not: " + "; ".join(failed)),
+        where="Figure 4").to_dict()
 
 
 # --- Figures 5-7: gains, time histories, spectra ------------------------------------------
@@ -224,17 +222,17 @@ def verdict_c4(d):
     lo = f[band][~below]
     key = "fraction of 0.2-15 Hz where S4 (PDD) < S0"
     where_not = "" if frac == 1.0 else f", not at {_spans_text(lo, f[1] - f[0])}"
-    return {"claim": "C4", "text": paper.claims()["C4"]["text"],
-            "verdict": "reproduced" if frac == 1.0 else
-                       ("partly reproduced" if frac >= 0.5 else "not reproduced"),
-            "ours": {key: frac, "frequencies where it is not (Hz)": [float(x) for x in lo[:12]]},
-            "paper": {key: 1.0},
-            "explanation": (f"equivalent gain of S4 with PDD (cross-spectral H1 estimate from "
-                            f"{d['seeds']} x {d['duration']:g} s) lies below S0's over "
-                            f"{100 * frac:.0f} % of 0.2-15 Hz{where_not}"),
-            "summary": f"S4's equivalent gain is below S0's over {100 * frac:.0f} % of 0.2-15 Hz"
-                       + where_not,
-            "where": "Figure 5"}
+    checks = {"S4 below S0 over all of 0.2-15 Hz": frac == 1.0,
+              "S4 below S0 over most (at least half) of 0.2-15 Hz": frac >= 0.5}
+    return Claim(
+        "C4", checks,
+        {key: frac, "frequencies where it is not (Hz)": [float(x) for x in lo[:12]]},
+        {key: 1.0},
+        f"equivalent gain of S4 with PDD (cross-spectral H1 estimate from {d['seeds']} x "
+        f"{d['duration']:g} s) lies below S0's over {100 * frac:.0f} % of 0.2-15 Hz{where_not}",
+        summary=f"S4's equivalent gain is below S0's over {100 * frac:.0f} % of 0.2-15 Hz"
+                + where_not,
+        where="Figure 5").to_dict()
 
 
 def _spans_text(freqs, step):
@@ -342,17 +340,15 @@ def verdict_c6(d):
     checks[most] = r["acc 0-5 Hz"] < r["acc 5-15 Hz"]
     n_ok = sum(checks.values())
     failed = [k for k, v in checks.items() if not v]
-    return {"claim": "C6", "text": paper.claims()["C6"]["text"],
-            "verdict": "reproduced" if n_ok == len(checks) else
-                       ("partly reproduced" if n_ok else "not reproduced"),
-            "ours": {"S4/S0 band power": r, "checks": checks},
-            "paper": {label: want for label, (_, _, _, want) in C6_BANDS.items()} | {most: "yes"},
-            "explanation": f"{n_ok} of {len(checks)} band statements hold (S4/S0 band power: "
-                           + "; ".join(f"{k} {r[k]:.2f}" for k in r) + ")",
-            "summary": f"{n_ok} of {len(checks)} band statements hold; S4/S0 body-acceleration "
-                       f"power {r['acc 0-15 Hz']:.2f} over 0-15 Hz, {r['acc 0-5 Hz']:.2f} below "
-                       "5 Hz" + ("" if not failed else "; not: " + "; ".join(failed)),
-            "row_label": "band", "where": "Figure 7"}
+    return Claim(
+        "C6", checks, {"S4/S0 band power": r},
+        {label: want for label, (_, _, _, want) in C6_BANDS.items()} | {most: "yes"},
+        f"{n_ok} of {len(checks)} band statements hold (S4/S0 band power: "
+        + "; ".join(f"{k} {r[k]:.2f}" for k in r) + ")",
+        summary=f"{n_ok} of {len(checks)} band statements hold; S4/S0 body-acceleration power "
+                f"{r['acc 0-15 Hz']:.2f} over 0-15 Hz, {r['acc 0-5 Hz']:.2f} below 5 Hz"
+                + ("" if not failed else "; not: " + "; ".join(failed)),
+        row_label="band", where="Figure 7").to_dict()
 
 
 # --- controller comparison (claim C7) -------------------------------------------------------
@@ -384,23 +380,21 @@ def verdict_c7(rows):
     s0 = by[("S0", "passive")]
     less_jitter = pdd["jerk_rms"] < add["jerk_rms"] and pdd["jerk_rms"] < shadd["jerk_rms"]
     vs_passive = pdd["jerk_rms"] / s0["jerk_rms"]
-    verdict = "reproduced" if less_jitter and vs_passive < 1.5 else (
-        "partly reproduced" if less_jitter else "not reproduced")
-    return {"claim": "C7", "text": paper.claims()["C7"]["text"], "verdict": verdict,
-            "ours": {"RMS jerk (m/s^3)": {k: by[("S4", k)]["jerk_rms"] for k in LAWS}
-                     | {"S0 passive": s0["jerk_rms"]},
-                     "switches per s": {k: by[("S4", k)]["switches_per_s"] for k in LAWS}
-                     | {"S0 passive": s0["switches_per_s"]}},
-            "paper": "qualitative",
-            "explanation": ("criterion: PDD's RMS body jerk below ADD's and SH-ADD's (and within "
-                            "1.5x the passive S0's for 'reproduced'); "
-                            f"RMS body jerk: PDD {pdd['jerk_rms']:.0f}, ADD {add['jerk_rms']:.0f}, "
-                            f"SH-ADD {shadd['jerk_rms']:.0f}, passive S0 {s0['jerk_rms']:.0f} m/s^3 "
-                            f"(PDD/S0 = {vs_passive:.2f}); the ideal on-off dampers of ADD and "
-                            "SH-ADD chatter at the solver's rate, PDD modulates continuously "
-                            f"between its saturations ({pdd['switches_per_s']:.0f} regime changes "
-                            "per second)"),
-            "summary": f"PDD's RMS body jerk is {pdd['jerk_rms']:.0f} m/s^3 against ADD's "
-                       f"{add['jerk_rms']:.0f} and SH-ADD's {shadd['jerk_rms']:.0f} "
-                       f"({vs_passive:.2f} x the passive S0's {s0['jerk_rms']:.0f})",
-            "row_label": "damping law", "where": "controller comparison table"}
+    checks = {"PDD's RMS body jerk below ADD's and SH-ADD's": less_jitter,
+              "PDD's RMS body jerk within 1.5x the passive S0's": vs_passive < 1.5}
+    return Claim(
+        "C7", checks,
+        {"RMS jerk (m/s^3)": {k: by[("S4", k)]["jerk_rms"] for k in LAWS}
+         | {"S0 passive": s0["jerk_rms"]},
+         "switches per s": {k: by[("S4", k)]["switches_per_s"] for k in LAWS}
+         | {"S0 passive": s0["switches_per_s"]}},
+        "qualitative",
+        f"RMS body jerk: PDD {pdd['jerk_rms']:.0f}, ADD {add['jerk_rms']:.0f}, SH-ADD "
+        f"{shadd['jerk_rms']:.0f}, passive S0 {s0['jerk_rms']:.0f} m/s^3 (PDD/S0 = "
+        f"{vs_passive:.2f}); the ideal on-off dampers of ADD and SH-ADD chatter at the solver's "
+        "rate, PDD modulates continuously between its saturations "
+        f"({pdd['switches_per_s']:.0f} regime changes per second)",
+        summary=f"PDD's RMS body jerk is {pdd['jerk_rms']:.0f} m/s^3 against ADD's "
+                f"{add['jerk_rms']:.0f} and SH-ADD's {shadd['jerk_rms']:.0f} "
+                f"({vs_passive:.2f} x the passive S0's {s0['jerk_rms']:.0f})",
+        row_label="damping law", where="controller comparison table").to_dict()

@@ -856,9 +856,6 @@ def _sec_verdicts(res, tables):
                    break_before=False)
 
 
-_HEADERS = {"checks": "holds"}
-
-
 def _claim_detail(c):
     """A claim's evidence as sentences and small tables."""
     facts, frames = _claim_evidence(c)
@@ -879,9 +876,10 @@ def _claim_evidence(c):
         columns.append(("ours", scalars))
     for k, v in ours.items():
         if isinstance(v, dict):
-            columns.append((_HEADERS.get(k, k), v))
+            columns.append((k, v))
         elif isinstance(v, list):
             facts.append(f"{k[0].upper()}{k[1:]}: {', '.join(_num(x) for x in v)}.")
+    columns.append(("holds", {k: "yes" if v else "no" for k, v in c["checks"].items()}))
     if "ours_band" in c:
         columns.append(("ours: 5-95 % band", {k: f"{_num(lo)} to {_num(hi)}"
                                              for k, (lo, hi) in c["ours_band"].items()}))
@@ -1057,7 +1055,7 @@ def _sentence(text):
 def _sec_fig7(res, tables):
     s = res["provenance"]["settings"]["spectra"]
     c6 = next(c for c in res["claims"] if c["claim"] == "C6")
-    bands = tables["band_ratios"].assign(holds=[c6["ours"]["checks"][b]
+    bands = tables["band_ratios"].assign(holds=[c6["checks"][b]
                                                 for b in tables["band_ratios"]["band"]])
     bands = bands.rename(columns={"paper": "the paper: S4"})
     return Section("fig7", "Paper Figure 7: power spectral densities", figures=(_paper_figure(

@@ -15,6 +15,7 @@ import math
 import numpy as np
 
 from . import engine, linear, paper, quartercar, registry
+from .claims import Claim
 from .montecarlo import ci95
 from .road import Road
 
@@ -181,9 +182,6 @@ def findings(rows, analysis):
                 f"{cfg['duration']:g} s run; plausible only for a single run shorter than "
                 f"{s0['longest_plausible_run_s']:.0f} s, or a road of lower intensity)")
     c1 = ch["S4"]
-    parts_ok = [c1["J1"]["within"], c1["J2"]["within"]]
-    verdict = ("reproduced" if all(parts_ok) else
-               "partly reproduced" if any(parts_ok) else "not reproduced")
     abl = analysis.get("ablations", {}).get("S4", {}).get("network removed")
     c1_text = (f"J1 {c1['J1']['mean_pct']:+.1f} % [{c1['J1']['band_pct'][0]:+.1f}, "
                f"{c1['J1']['band_pct'][1]:+.1f}] vs paper -23.1 % "
@@ -219,18 +217,18 @@ def findings(rows, analysis):
                f"passive S0 itself gives {s0_j3:.0f} N on this road. Relative to S0 the designs "
                f"raise J3 by {100 * (min(rel.values()) - 1):.1f}-{100 * (max(rel.values()) - 1):.1f} %"
                f" (paper: {100 * (limit / paper.table2()['S0']['J3'] - 1):.1f} %)")
+    c1_claim = Claim("C1", {f"S4's {k} change vs S0 within the band of single runs":
+                            c1[k]["within"] for k in ("J1", "J2")},
+                     {k: c1[k]["mean_pct"] for k in ("J1", "J2")}, {"J1": -23.1, "J2": -6.6},
+                     c1_text).to_dict()
+    c1_claim["ours_band"] = {k: c1[k]["band_pct"] for k in ("J1", "J2")}
     return [
-        {"claim": "C1", "text": paper.claims()["C1"]["text"], "verdict": verdict,
-         "ours": {k: c1[k]["mean_pct"] for k in ("J1", "J2")},
-         "ours_band": {k: c1[k]["band_pct"] for k in ("J1", "J2")},
-         "paper": {"J1": -23.1, "J2": -6.6}, "explanation": c1_text},
-        {"claim": "C2", "text": paper.claims()["C2"]["text"],
-         "verdict": "reproduced" if not broken else "not reproduced", "ours": order,
-         "paper": {n: paper.table2()[n]["J1"] for n in names}, "explanation": c2_text},
-        {"claim": "C3", "text": paper.claims()["C3"]["text"],
-         "verdict": "reproduced" if all(on_bound.values()) else "not reproduced",
-         "ours": {n: v["computed"] for n, v in j3.items()},
-         "paper": {n: v["printed"] for n, v in j3.items()}, "explanation": c3_text},
+        c1_claim,
+        Claim("C2", {f"{a} > {b}": order[a] > order[b] for a, b in zip(names, names[1:])},
+              order, {n: paper.table2()[n]["J1"] for n in names}, c2_text).to_dict(),
+        Claim("C3", {f"{n} on the bound": ok for n, ok in on_bound.items()},
+              {n: v["computed"] for n, v in j3.items()},
+              {n: v["printed"] for n, v in j3.items()}, c3_text).to_dict(),
     ]
 
 

@@ -147,7 +147,7 @@ def test_c6_ratios_are_band_power_ratios():
     assert r["travel 1-2 Hz"] == pytest.approx(0.5, rel=1e-12)
     assert r["tire 2-4 Hz"] == pytest.approx(0.25, rel=1e-12)
     assert v["verdict"] == "partly reproduced"          # "most below 5 Hz" fails: equal ratios
-    assert not v["ours"]["checks"]["acc: most improvement below 5 Hz"]
+    assert not v["checks"]["acc: most improvement below 5 Hz"]
 
 
 def test_c5_trends_from_a_known_grid():
@@ -158,10 +158,10 @@ def test_c5_trends_from_a_known_grid():
     J = np.array([(CM - 200) ** 2 + (1e4 - CX), 1 / (1 + CM + CX), 1 / (1 + CM + 0.1 * CX)])
     v = figures.verdict_c5({"cmin": cmin, "cmax": cmax, "J": J, "star": (9961.0, 788.0)})
     assert v["ours"]["J1 argmin cmin at cmax max (N s/m)"] == 200.0
-    assert all(v["ours"]["checks"].values()) and v["verdict"] == "reproduced"
+    assert all(v["checks"].values()) and v["verdict"] == "reproduced"
     J[1] = -J[1]                                          # J2 now rises with cmin, cmax
     v = figures.verdict_c5({"cmin": cmin, "cmax": cmax, "J": J, "star": (9961.0, 788.0)})
-    assert not v["ours"]["checks"]["J2 falls as cmin grows"] and v["verdict"] == "partly reproduced"
+    assert not v["checks"]["J2 falls as cmin grows"] and v["verdict"] == "partly reproduced"
 
 
 def test_c7_compares_the_jerk_numbers():

@@ -35,7 +35,7 @@ def test_computed_values_match_golden(result, golden, name):
 def test_findings_match_golden(result, golden):
     ours = {f["claim"]: f["verdict"] for f in result["analysis"]["findings"]}
     assert ours == {f["claim"]: f["verdict"] for f in golden["analysis"]["findings"]}
-    assert ours == {"C1": "partly reproduced", "C2": "not reproduced", "C3": "not reproduced"}
+    assert ours == {"C1": "partly reproduced", "C2": "partly reproduced", "C3": "not reproduced"}
 
 
 def test_s0_exact_row(result):

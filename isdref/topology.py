@@ -606,7 +606,7 @@ class Store:
             if existed and not _is_store(path):
                 raise IsdrefError(f"--store {path}: exists and is not an isdref topology store; "
                                   "refusing to touch it")
-            if existed and not os.access(path, os.W_OK):
+            if existed and not (os.access(path, os.W_OK) and os.stat(path).st_mode & 0o222):
                 raise IsdrefError(f"--store {path}: is read-only; a search must record its rows")
             self.db = sqlite3.connect(path)
             self.db.execute(f"CREATE TABLE IF NOT EXISTS {_TABLE} (settings TEXT, stage TEXT, "

@@ -5,6 +5,7 @@ import os
 import sqlite3
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -110,6 +111,18 @@ def test_a_corrupt_row_is_one_line(tmp_path, row):
     assert _one_line(out, 2, "not one isdref wrote"), out.stderr
 
 
+def test_a_read_only_store_is_refused_untouched(tmp_path):
+    # a store its owner marked read-only (no write bit: refused even for root, who may
+    # write anyway) is one line, exit 2, and is left as it was
+    store = tmp_path / "s.sqlite"
+    assert _topology(store).returncode == 0
+    before = store.read_bytes()
+    store.chmod(0o444)
+    out = _topology(store)
+    assert _one_line(out, 2, "is read-only"), out.stderr
+    assert store.read_bytes() == before
+
+
 # --- parser, vehicle files, API ---------------------------------------------------------------
 
 def test_deep_nesting_is_one_line():
@@ -118,6 +131,19 @@ def test_deep_nesting_is_one_line():
         expr.parse(text)
     assert expr.format(expr.parse("(" * 50 + "k | c" + ")" * 50)) == "k | c"
     assert _one_line(run("linear", "--network", text), 2, "nested")
+
+
+def test_deep_nesting_in_a_model_is_a_verdict_not_a_traceback(tmp_path):
+    # inspect reads the network from the model's custom text with the same parser: the
+    # model does not implement S4 (exit 1, inspect's verdict) and says why, no traceback
+    model = (Path(__file__).resolve().parents[1] / "mjmodels" / "s4.xml").read_text()
+    start = model.index('name="isdref_network" data="') + len('name="isdref_network" data="')
+    end = model.index('"', start)
+    bad = tmp_path / "deep.xml"
+    bad.write_text(model[:start] + "(" * 500 + "k" + ")" * 500 + model[end:])
+    out = run("inspect", str(bad))
+    assert out.returncode == 1 and out.stderr == "", out.stderr
+    assert "does NOT implement S4" in out.stdout and "nested more than 50 deep" in out.stdout
 
 
 @pytest.mark.parametrize("text, needle", [

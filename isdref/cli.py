@@ -789,8 +789,17 @@ def _cmd_inspect(args):
 
 def _cmd_report(args):
     from . import report
-    path = report.write(args.out, args.profile, pdf=args.pdf)
-    print(f"report ({args.profile} profile) written to {path / 'index.html'}")
+    if args.source is not None:
+        if args.profile is not None:
+            raise IsdrefError("--profile: a report rendered --from results.json keeps the "
+                              "profile it was computed with")
+        path = report.rerender(args.source, args.out, pdf=args.pdf)
+        print(f"report rendered from {args.source} (nothing recomputed) to "
+              f"{path / 'index.html'}")
+        return
+    profile = args.profile or "quick"
+    path = report.write(args.out, profile, pdf=args.pdf)
+    print(f"report ({profile} profile) written to {path / 'index.html'}")
 
 
 def _add_pdd_args(p, seed_help, budget_help):
@@ -1041,9 +1050,12 @@ def make_parser():
     p.set_defaults(func=_cmd_inspect)
     p = sub.add_parser("report", help="write the validation report")
     p.add_argument("--out", default="report", help="output folder (default: ./report)")
-    p.add_argument("--profile", choices=("quick", "full", "smoke"), default="quick",
+    p.add_argument("--profile", choices=("quick", "full", "smoke"), default=None,
                    help="quick (minutes) or full (< 30 min) statistics, or smoke (seconds, a "
                         "check of the machinery whose statistics mean nothing) (quick)")
+    p.add_argument("--from", dest="source", metavar="RESULTS", default=None,
+                   help="render the documents again from a report's results.json (or its "
+                        "folder), computing nothing; its figures are copied")
     p.add_argument("--pdf", action="store_true",
                    help="also write report.pdf, printed by headless Chromium")
     p.set_defaults(func=_cmd_report)

@@ -171,6 +171,53 @@ def _read_manifest(folder):
     return data if ok else None
 
 
+def read_back(folder, kind, prefix=""):
+    """The files an isdref output folder holds, read back as the rules above say.
+
+    Parameters
+    ----------
+    folder : str or Path
+        An isdref output folder.
+    kind : str
+        Its kind (``'report'``).
+    prefix : str
+        Only the files whose path starts with it (``'figures/'``).
+
+    Returns
+    -------
+    dict
+        ``{relative path: bytes}`` of every listed file under `prefix`.
+
+    Raises
+    ------
+    IsdrefError
+        When the folder has no valid manifest of that kind, or a listed file leaves the
+        folder, passes through a link, is not a regular file, or no longer has the
+        content whose SHA-256 the manifest recorded.
+    """
+    folder = Path(folder)
+    manifest = _read_manifest(folder) if folder.is_dir() and not folder.is_symlink() else None
+    digests = manifest.get("sha256") if manifest else None
+    if manifest is None or manifest.get("kind") != kind or not isinstance(digests, dict):
+        raise IsdrefError(f"{folder}: not an isdref {kind} (no valid {MANIFEST} with digests)")
+    out = {}
+    for rel in manifest["files"]:
+        if not isinstance(rel, str) or rel.endswith("/") or not rel.startswith(prefix):
+            continue
+        path = _inside(folder, rel)
+        try:
+            regular = path is not None and stat.S_ISREG(os.lstat(path).st_mode)
+        except OSError:
+            regular = False
+        if not regular:
+            raise IsdrefError(f"{folder}: {rel!r} is not a file inside the {kind}")
+        data = path.read_bytes()
+        if hashlib.sha256(data).hexdigest() != digests.get(rel):
+            raise IsdrefError(f"{folder / rel}: changed since isdref wrote it")
+        out[rel] = data
+    return out
+
+
 def _exchange(a, b):
     """Swap two paths atomically (Linux renameat2); False where unsupported."""
     libc = ctypes.CDLL(ctypes.util.find_library("c") or None, use_errno=True)

@@ -1482,7 +1482,15 @@ def _meta(res):
             f"{prov['seconds']:.0f} s wall ({prov['cpu_seconds']:.0f} s CPU on "
             f"{prov['machine']['cpu_count']} cores{loads}) from commit {commit}. "
             f"{_profile_note(prov['profile'])}Every number and sentence below is generated "
-            "from `results.json`.")
+            "from `results.json`." + _rendered_note(prov))
+
+
+def _rendered_note(prov):
+    """What a re-rendered report says about it (:func:`rerender`)."""
+    r = prov.get("rendered")
+    return "" if not r else (f" These documents were rendered again on {r['at']} by isdref "
+                             f"{r['isdref_version']} from the results in `{r['from']}`; nothing "
+                             "was recomputed.")
 
 
 def _profile_note(profile):
@@ -1703,6 +1711,70 @@ def _save_figures(figs, folder):
     return svgs
 
 
+def rerender(source, out="report", pdf=False):
+    """Write a report's documents again from its ``results.json``, computing nothing.
+
+    The tables, ``report.md`` and ``index.html`` (and ``report.pdf`` with `pdf`) are
+    rendered from the results as :func:`write` renders them; the figure files are the
+    source report's own. Every file read is checked against the source's manifest
+    (:func:`isdref.outdir.read_back`: inside the folder, no link, a regular file with
+    the SHA-256 isdref recorded), so a results file edited by hand is refused.
+
+    Parameters
+    ----------
+    source : str or Path
+        A report folder, or the ``results.json`` in one.
+    out : str or Path
+        The new report folder (written as :func:`write` writes; it may be `source`).
+    pdf : bool
+
+    Returns
+    -------
+    pathlib.Path
+        The report folder.
+    """
+    src = Path(source)
+    folder = src.parent if src.name == "results.json" and not src.is_dir() else src
+    files = outdir.read_back(folder, "report")
+    if "results.json" not in files:
+        raise IsdrefError(f"{folder}: holds no results.json")
+    try:
+        res = strictjson.loads(files["results.json"].decode())
+        prov = res["provenance"]
+        built_by = (prov["versions"]["isdref"], prov["profile"], prov["created"])[0]
+    except (ValueError, UnicodeDecodeError, KeyError, TypeError) as exc:
+        raise IsdrefError(f"{folder / 'results.json'}: not the results of an isdref report "
+                          f"(missing {exc})") from None
+    browser = _chromium() if pdf else None
+    prov["rendered"] = {"from": str(folder.resolve()), "at": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
+                        "isdref_version": metadata.version("isdref"), "built_by": built_by}
+    target = outdir.OutputFolder(out, "report")
+    with target as tmp:
+        for sub in ("figures", "tables"):
+            (tmp / sub).mkdir()
+        for rel, data in files.items():
+            if rel.startswith("figures/"):
+                (tmp / rel).write_bytes(data)
+        svgs = {Path(rel).stem: data.decode() for rel, data in files.items()
+                if rel.startswith("figures/") and rel.endswith(".svg")}
+        _documents(tmp, res, svgs, browser)
+    return target.target
+
+
+def _documents(tmp, res, svgs, browser=None):
+    """Tables, results.json, report.md, index.html (and report.pdf) into `tmp`."""
+    tables = _tables(res)
+    for name, df in tables.items():
+        df.to_csv(tmp / "tables" / f"{name}.csv", index=False)
+    sections = _sections(res, tables)
+    numbers = _numbers(sections)
+    (tmp / "results.json").write_text(strictjson.dumps(res, _NULL_REASONS, indent=1))
+    (tmp / "report.md").write_text(_markdown(sections, numbers, res))
+    (tmp / "index.html").write_text(_html(sections, numbers, res, svgs))
+    if browser is not None:
+        _print_pdf(browser, tmp / "index.html", tmp / "report.pdf")
+
+
 def write(out="report", profile="quick", pdf=False):
     """Build the report and write it atomically and safely to folder `out`.
 
@@ -1737,14 +1809,7 @@ def write(out="report", profile="quick", pdf=False):
         svgs = _save_figures(figs, tmp / "figures")
         _record_time(res, stages)
         stages.start("documents")
-        tables = _tables(res)
-        for name, df in tables.items():
-            df.to_csv(tmp / "tables" / f"{name}.csv", index=False)
-        sections = _sections(res, tables)
-        numbers = _numbers(sections)
-        (tmp / "results.json").write_text(strictjson.dumps(res, _NULL_REASONS, indent=1))
-        (tmp / "report.md").write_text(_markdown(sections, numbers, res))
-        (tmp / "index.html").write_text(_html(sections, numbers, res, svgs))
+        _documents(tmp, res, svgs)
         if pdf:
             stages.start(_PDF_STAGE)
             _print_pdf(browser, tmp / "index.html", tmp / "report.pdf")

@@ -374,3 +374,61 @@ def test_report_in_headless_chromium(built):
         assert not logs, logs                                          # a clean console
     finally:
         driver.quit()
+
+
+# --- report --from results.json ---------------------------------------------------------------
+
+def test_from_results_renders_the_same_documents_and_computes_nothing(built, tmp_path,
+                                                                      monkeypatch):
+    def no_work(*args, **kwargs):
+        raise AssertionError("rendering from results.json must not compute")
+    monkeypatch.setattr(report, "build", no_work)
+    out = report.rerender(built / "results.json", tmp_path / "again")
+    old, new = (built / "report.md").read_text(), (out / "report.md").read_text()
+    note = re.search(r" These documents were rendered again on .*? nothing was recomputed\.",
+                     new)
+    assert note and str(built.resolve()) in note.group(0)
+    assert new.replace(note.group(0), "") == old
+    a, b = json.loads((built / "results.json").read_text()), json.loads(
+        (out / "results.json").read_text())
+    assert b["provenance"].pop("rendered")["built_by"] == a["provenance"]["versions"]["isdref"]
+    assert a == b
+    for name in FIGURES:
+        for ext in ("png", "svg"):
+            rel = f"figures/{name}.{ext}"
+            assert (out / rel).read_bytes() == (built / rel).read_bytes()
+    for csv in (built / "tables").iterdir():
+        assert (out / "tables" / csv.name).read_bytes() == csv.read_bytes()
+    assert (out / "index.html").read_text().count("<svg") == \
+        (built / "index.html").read_text().count("<svg")
+
+
+def _copy(built, tmp_path):
+    dst = tmp_path / "copy"
+    shutil.copytree(built, dst, symlinks=True)
+    return dst
+
+
+@pytest.mark.parametrize("tamper, needle", [
+    (lambda d: (d / "results.json").write_text((d / "results.json").read_text().replace(
+        '"profile": "smoke"', '"profile": "full"', 1)), "changed since isdref wrote it"),
+    (lambda d: ((d / "figures" / "fig4.svg").unlink(),
+                (d / "figures" / "fig4.svg").symlink_to(d / "figures" / "fig5.svg")),
+     "'figures/fig4.svg' is not a file inside the report"),
+    (lambda d: (d / "isdref-manifest.json").unlink(), "not an isdref report"),
+])
+def test_from_results_refuses_what_isdref_did_not_write(built, tmp_path, tamper, needle):
+    src = _copy(built, tmp_path)
+    tamper(src)
+    with pytest.raises(IsdrefError, match=re.escape(needle)):
+        report.rerender(src, tmp_path / "out")
+    assert not (tmp_path / "out").exists()
+
+
+def test_from_results_on_the_command_line(built, tmp_path, capsys):
+    assert cli.main(["report", "--from", str(built), "--out", str(tmp_path / "r")]) == 0
+    assert "nothing recomputed" in capsys.readouterr().out
+    assert cli.main(["report", "--from", str(built), "--profile", "quick", "--out",
+                     str(tmp_path / "r2")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "keeps the profile it was computed with" in err[0]

@@ -21,7 +21,7 @@ The public API (typed results with ``to_dict()`` and ``to_frame()``):
 Modules by topic: :mod:`expr`, :mod:`networks`, :mod:`registry`, :mod:`realize`,
 :mod:`quartercar`, :mod:`road`, :mod:`roadprofile`, :mod:`linear`, :mod:`controllers`, :mod:`engine`,
 :mod:`mjcf`, :mod:`mjengine`, :mod:`crosscheck`, :mod:`design`, :mod:`optimize`,
-:mod:`passivebound`, :mod:`claims`, :mod:`table2`, :mod:`figures`, :mod:`standard`, :mod:`report`,
+:mod:`passivebound`, :mod:`claims`, :mod:`tradeoff`, :mod:`table2`, :mod:`figures`, :mod:`standard`, :mod:`report`,
 :mod:`cli`.
 """
 

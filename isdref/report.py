@@ -46,7 +46,7 @@ import pandas as pd  # noqa: E402
 
 from . import (crosscheck, decomposition, figures, fullvehicle, linear,  # noqa: E402
                nonlinear, optimize, outdir, paper, quartercar, schematic, standard,
-               strictjson, table2, topology, vehicle, vehiclemjcf)
+               strictjson, table2, topology, tradeoff, vehicle, vehiclemjcf)
 from .errors import IsdrefError  # noqa: E402
 from .road import Road  # noqa: E402
 
@@ -63,7 +63,8 @@ PROFILES = {
               "topology": dict(max_elements=1, starts=1, stage="pdd", scheduler="serial",
                                top=1, budget=30, seeds=(0,), duration=5.0, band_seeds=2,
                                bound_starts=1),
-              "nonlinear": dict(seeds=2, duration=4.0, warmup=1.0)},
+              "nonlinear": dict(seeds=2, duration=4.0, warmup=1.0),
+              "tradeoff": dict(points=5, networks=1)},
     "quick": {"table2": dict(seeds=20, duration=100.0),
               "fig4": dict(n_cmax=21, n_cmin=11, seeds=2, duration=50.0),
               "crosscheck": dict(duration=10.0),
@@ -73,7 +74,8 @@ PROFILES = {
               "standard": dict(starts=3),
               "vehicle": dict(seeds=(0, 1), duration=60.0, warmup=5.0),
               "topology": dict(max_elements=3, starts=4, stage="linear", scheduler="local"),
-              "nonlinear": dict(seeds=4, duration=50.0, warmup=5.0)},
+              "nonlinear": dict(seeds=4, duration=50.0, warmup=5.0),
+              "tradeoff": dict(points=8, networks=2)},
     "full": {"table2": dict(seeds=100, duration=200.0),
              "fig4": dict(n_cmax=41, n_cmin=21, seeds=8, duration=200.0),
              "crosscheck": dict(duration=30.0),
@@ -83,7 +85,8 @@ PROFILES = {
              "standard": dict(starts=6),
              "vehicle": dict(seeds=tuple(range(8)), duration=120.0, warmup=5.0),
              "topology": dict(max_elements=5, starts=4, stage="pdd", scheduler="local"),
-             "nonlinear": dict(seeds=10, duration=100.0, warmup=5.0)},
+             "nonlinear": dict(seeds=10, duration=100.0, warmup=5.0),
+             "tradeoff": dict(points=12, networks=3)},
 }
 
 INTERPRETATIONS = {
@@ -112,7 +115,7 @@ INTERPRETATIONS = {
 
 STAGES = ("linear reference", "cross-validation", "Table 2 regression", "Figure 4", "Figures 5-7",
           "controller comparison", "where linearity ends", "design problem", "standard layouts",
-          "full vehicle", "topology search", "gain decomposition", "figures")
+          "full vehicle", "topology search", "gain decomposition", "trade-off", "figures")
 _FILE_STAGES = ("figure files", "documents")
 _PDF_STAGE = "PDF"
 
@@ -262,6 +265,8 @@ def build(profile="quick", stages=None):
     res["topology"] = _topology(**cfg["topology"])
     stages.start("gain decomposition")
     res["decomposition"] = decomposition.run(res["topology"], **cfg["table2"]).to_dict()
+    stages.start("trade-off")
+    res["tradeoff"] = tradeoff.run(res["topology"], d4, **cfg["tradeoff"]).to_dict()
     res["fig4"] = {"cmax": d4["cmax"].tolist(), "cmin": d4["cmin"].tolist(),
                    "J": d4["J"]}
     res["fig6_window_rms"] = figures.window_rms(ds)
@@ -280,6 +285,8 @@ def build(profile="quick", stages=None):
         fullvehicle.plot(figs["full_vehicle"], res["full_vehicle"])
         figs["topology"] = plt.figure(figsize=(10, 4.5), layout="constrained")
         topology.plot(figs["topology"], res["topology"])
+        figs["tradeoff"] = plt.figure(figsize=(8, 5), layout="constrained")
+        tradeoff.plot(figs["tradeoff"], res["tradeoff"])
         figs["topology_best"] = plt.figure(layout="constrained")
         schematic.draw_quarter_cars(figs["topology_best"], topology.best_cars(res["topology"]))
     _record_time(res, stages)
@@ -364,8 +371,9 @@ def _table2_claims(t2, lin):
 
 
 def _runs(seeds, duration):
-    """'20 seeds x 100 s' (one seed in the singular)."""
-    return f"{seeds} seed{'' if seeds == 1 else 's'} x {duration:g} s"
+    """'20 seeds x 100 s' (one seed in the singular): `seeds` a count or the seeds."""
+    n = seeds if isinstance(seeds, int) else len(seeds)
+    return f"{n} seed{'' if n == 1 else 's'} x {duration:g} s"
 
 
 def _pct_band(mean, band, ci=None):
@@ -471,6 +479,7 @@ def _tables(res):
                                 for c in res["claims"]]),
     }
     tables["decomposition"] = decomposition.Decomposition(**res["decomposition"]).to_frame()
+    tables["tradeoff"] = tradeoff.Tradeoff.from_dict(res["tradeoff"]).to_frame()
     tables.update(_vehicle_tables(res))
     tables.update(_nonlinear_tables(res))
     tables.update(_topology_tables(res["topology"]))
@@ -1325,6 +1334,35 @@ def _sec_topology(res, tables):
         tables=tuple(tabs))
 
 
+def _sec_tradeoff(res, tables):
+    """The trade-off section (:mod:`isdref.tradeoff`)."""
+    tr = res["tradeoff"]
+    s0 = tr["s0"]
+    f4 = res["provenance"]["settings"]["fig4"]
+    at = []
+    for c in tr["curves"]:
+        j1 = tradeoff.least_j1(c, s0["J3"])
+        name = c["expression"] if c["kind"] == "exact" else "S4 + PDD"
+        at.append(f"{name} {_num(j1)} m/s^2 ({_pct(j1, s0['J1']):+.1f} % vs S0)" if j1 is not None
+                  else f"{name} none on its curve")
+    return Section(
+        "tradeoff", "Trade-off: comfort against tire load",
+        "What does a tighter or a looser bound on the dynamic tire load buy? For the passive "
+        "struts every point is an exact optimum (Lyapunov): the least J1 under J2 <= "
+        f"{_num(tr['j2_bound'])} m and J3 <= a bound swept from just above the least J3 the "
+        "strut can reach to where the bound stops binding, with the topology search's element "
+        "bounds. For S4 with the PDD law the damper settings are the design: its curve is the "
+        "lower envelope of Figure 4's grid of cmin x cmax (Monte Carlo means of "
+        f"{_runs(f4['seeds'], f4['duration'])} per point, their noise included). At S0's own "
+        f"J3 ({_num(s0['J3'])} N; S0's J1 {_num(s0['J1'])} m/s^2, exact), the least J1 is: "
+        + "; ".join(at) + ". The vertical line is eq. 23's bound as printed.",
+        figures=(FigureRef("tradeoff", "Least J1 against J3: the exact passive optima of k1 | c "
+                           "and of the search's best networks per J3 bound, the Pareto front of "
+                           "S4 + PDD over the Figure 4 grid, and S0."),),
+        tables=(TableRef("tradeoff", "Every point of every curve: the J3 bound (passive), J1 (m/s^2), "
+                         "J2 (m) and J3 (N).", tables["tradeoff"]),))
+
+
 def _sec_design(res, tables):
     d = tables["design"].set_index("reading").T.reset_index(names="quantity")
     d["quantity"] = d["quantity"].map(lambda q: _DESIGN_UNITS.get(q, q))
@@ -1455,7 +1493,7 @@ def _sec_reproduce(res, tables):
 SECTIONS = (_sec_findings, _sec_verdicts, _sec_interpretations, _sec_schematics, _sec_table1,
             _sec_table2, _sec_linear, _sec_crosscheck, _sec_fig4, _sec_fig5, _sec_fig6,
             _sec_fig7, _sec_controllers, _sec_nonlinear, _sec_standard, _sec_vehicle, _sec_topology,
-            _sec_design, _sec_limitations, _sec_reproduce, _sec_provenance)
+            _sec_tradeoff, _sec_design, _sec_limitations, _sec_reproduce, _sec_provenance)
 """The report's sections in order: each builds one :class:`Section` from the results and
 the tables. Add a section by adding its builder here."""
 

@@ -14,7 +14,7 @@ from isdref.errors import IsdrefError
 
 ARTIFACTS = Path(__file__).resolve().parents[1] / "test-artifacts"
 FIGURES = ("schematics", "fig4", "fig5", "fig6", "fig7", "standard_layouts", "full_vehicle",
-           "topology", "topology_best")
+           "topology", "topology_best", "tradeoff")
 CHROMIUM = bool(shutil.which("chromium") or shutil.which("chromium-browser"))
 
 
@@ -38,8 +38,13 @@ def test_files(built, results):
         assert (built / "figures" / f"{name}.svg").stat().st_size > 10_000
     for name in ("table1", "table2", "s0_exact", "linear", "crosscheck", "controllers", "claims",
                  "changes_vs_s0", "ablations", "band_ratios", "design", "standard_layouts",
-                 "decomposition"):
+                 "decomposition", "tradeoff"):
         assert (built / "tables" / f"{name}.csv").is_file()
+    # the trade-off: every passive curve with at least 5 points of distinct J3
+    curves = results["tradeoff"]["curves"]
+    assert [c["kind"] for c in curves][-1] == "Monte Carlo"
+    assert all(len({round(p["J3"], 6) for p in c["points"]}) >= 5 for c in curves
+               if c["kind"] == "exact")
     assert [c["claim"] for c in results["claims"]] == [f"C{i}" for i in range(1, 8)]
     assert all(c["verdict"] in ("reproduced", "partly reproduced", "not reproduced")
                for c in results["claims"])
@@ -432,3 +437,19 @@ def test_from_results_on_the_command_line(built, tmp_path, capsys):
                      str(tmp_path / "r2")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "keeps the profile it was computed with" in err[0]
+
+
+def test_the_prose_holds_no_python_reprs(built):
+    # issue 20: no '((', "{'" or '[(' from a Python value in the report; '((' is legitimate
+    # only inside a network expression such as S3's k1 | ((k2 | b) + k3)
+    md = (built / "report.md").read_text()
+    for bad in ("{'", "[(", "np.float64", "array(", "(0,)"):
+        assert bad not in md, bad
+    for m in re.finditer(r"\(\(", md):
+        a, b = m.start(), m.end()
+        while a > 0 and re.match(r"[a-z0-9_ \\|+()]", md[a - 1]):
+            a -= 1
+        while b < len(md) and re.match(r"[a-z0-9_ \\|+()]", md[b]):
+            b += 1
+        span = md[a:b]
+        assert "|" in span and re.search(r"[a-z]\d*", span), md[max(0, a - 60):b + 20]

@@ -266,7 +266,12 @@ def build(profile="quick", stages=None):
     stages.start("gain decomposition")
     res["decomposition"] = decomposition.run(res["topology"], **cfg["table2"]).to_dict()
     stages.start("trade-off")
-    res["tradeoff"] = tradeoff.run(res["topology"], d4, **cfg["tradeoff"]).to_dict()
+    s4 = t2["S4"]["cells"]
+    res["tradeoff"] = tradeoff.run(
+        res["topology"], d4, **cfg["tradeoff"],
+        designs={"S4 + PDD (Table 2 design, Monte Carlo)": {
+            **{k: s4[k]["mean"] for k in ("J1", "J2", "J3")}, "J1_ci95": s4["J1"]["ci95"]}}
+    ).to_dict()
     res["fig4"] = {"cmax": d4["cmax"].tolist(), "cmin": d4["cmin"].tolist(),
                    "J": d4["J"]}
     res["fig6_window_rms"] = figures.window_rms(ds)
@@ -815,6 +820,10 @@ def _sec_findings(res, tables):
     dec = decomposition.Decomposition(**res["decomposition"])
     text += ["", f"**Where the gain comes from** ({_ref('tab-decomposition')}): "
              f"{decomposition.sentence(dec)}."]
+    like = _tradeoff_designs(res["tradeoff"])
+    if like:
+        text += ["", f"**At equal tire load** ([Trade-off](#tradeoff)), where the table above "
+                     f"compares struts with different J3: {like.strip()}"]
     text += ["", f"The engines agree: {len(checks) - failed} of {len(checks)} cross-validation "
              f"checks pass, the largest error {max(v['error'] for v in checks):.2g} "
              f"({_ref('tab-crosscheck')})."]
@@ -1355,12 +1364,32 @@ def _sec_tradeoff(res, tables):
         "lower envelope of Figure 4's grid of cmin x cmax (Monte Carlo means of "
         f"{_runs(f4['seeds'], f4['duration'])} per point, their noise included). At S0's own "
         f"J3 ({_num(s0['J3'])} N; S0's J1 {_num(s0['J1'])} m/s^2, exact), the least J1 is: "
-        + "; ".join(at) + ". The vertical line is eq. 23's bound as printed.",
+        + "; ".join(at) + ". " + _tradeoff_designs(tr) + "The vertical line is eq. 23's "
+        "bound as printed.",
         figures=(FigureRef("tradeoff", "Least J1 against J3: the exact passive optima of k1 | c "
                            "and of the search's best networks per J3 bound, the Pareto front of "
                            "S4 + PDD over the Figure 4 grid, and S0."),),
         tables=(TableRef("tradeoff", "Every point of every curve: the J3 bound (passive), J1 (m/s^2), "
                          "J2 (m) and J3 (N).", tables["tradeoff"]),))
+
+
+def _tradeoff_designs(tr):
+    """Each single design against the passive curves at its own J3."""
+    out = []
+    for label, d in tr["designs"].items():
+        lo, hi = d["J1_ci95"]
+        reach = []
+        for c in (c for c in tr["curves"] if c["kind"] == "exact"):
+            j1 = tradeoff.least_j1(c, d["J3"])
+            if j1 is not None:
+                word = "below" if j1 < lo else "above" if j1 > hi else "inside"
+                reach.append(f"{c['expression']} reaches J1 {_num(j1)} m/s^2 (exact, "
+                             f"{_pct(j1, d['J1']):+.1f} %, {word} that interval)")
+        if reach:
+            out.append(f"{label} has J3 {_num(d['J3'])} N and J1 {_num(d['J1'])} m/s^2 (95 % "
+                       f"interval {_num(lo)} to {_num(hi)}); at that J3, " + "; ".join(reach)
+                       + ". ")
+    return "".join(out)
 
 
 def _sec_design(res, tables):

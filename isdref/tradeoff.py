@@ -12,7 +12,7 @@ one point on the same axes.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -58,21 +58,25 @@ class Tradeoff:
         S0's exact J1, J2, J3.
     j2_bound : float
         The J2 bound every passive point keeps (m).
+    designs : dict
+        ``{label: {'J1', 'J2', 'J3', ...}}``: single designs on the same axes (S4 + PDD's
+        Table 2 design, Monte Carlo); every passive curve has a point at each one's J3.
     """
 
     curves: list
     s0: dict
     j2_bound: float
+    designs: dict = field(default_factory=dict)
 
     @classmethod
     def from_dict(cls, d: dict) -> "Tradeoff":
         """The result back from :meth:`to_dict`'s form (results.json)."""
-        return cls([Curve(**c) for c in d["curves"]], d["s0"], d["j2_bound"])
+        return cls([Curve(**c) for c in d["curves"]], d["s0"], d["j2_bound"], d["designs"])
 
     def to_dict(self) -> dict:
-        """JSON-ready: ``curves`` (each with ``points``), ``s0``, ``j2_bound``."""
+        """JSON-ready: ``curves`` (each with ``points``), ``s0``, ``j2_bound``, ``designs``."""
         return {"curves": [c.to_dict() for c in self.curves], "s0": self.s0,
-                "j2_bound": self.j2_bound}
+                "j2_bound": self.j2_bound, "designs": self.designs}
 
     def to_frame(self):
         """One row per point: curve, kind, J3 bound, J1, J2, J3 (pandas DataFrame)."""
@@ -180,7 +184,7 @@ def pdd_curve(fig4, structure="S4"):
                  quartercar.build(structure).layout.expression, "Monte Carlo", front)
 
 
-def run(topology_result, fig4, points=8, road=None, networks=2):
+def run(topology_result, fig4, points=8, road=None, networks=2, designs=None):
     """The report's trade-off: ``k1 | c``, the search's best networks, S4 + PDD and S0.
 
     Parameters
@@ -194,6 +198,9 @@ def run(topology_result, fig4, points=8, road=None, networks=2):
     road : road.Road, optional
     networks : int
         How many of the search's best feasible networks (by J1) get a curve.
+    designs : dict, optional
+        ``{label: {'J1', 'J2', 'J3', ...}}`` to show on the same axes; each one's J3 is
+        among every passive curve's bounds.
 
     Returns
     -------
@@ -207,11 +214,12 @@ def run(topology_result, fig4, points=8, road=None, networks=2):
     best = [r for r in rows if r["elements"] > 0][:networks]
     car = quartercar.build("S0")
     s0 = linear.stationary_rms(car, car.c, road)
-    curves = [passive_curve(r["expression"], r["params"], points, road, k1_bounds,
-                            also=(s0["J3"],))
+    designs = dict(designs or {})
+    also = (s0["J3"],) + tuple(d["J3"] for d in designs.values())
+    curves = [passive_curve(r["expression"], r["params"], points, road, k1_bounds, also=also)
               for r in ([tuned] if tuned else []) + best]
     curves.append(pdd_curve(fig4))
-    return Tradeoff(curves, s0, paper.constraints()["J2_max"]["value"])
+    return Tradeoff(curves, s0, paper.constraints()["J2_max"]["value"], designs)
 
 
 def least_j1(curve, j3):
@@ -245,6 +253,8 @@ def plot(fig, result):
     s0 = result["s0"]
     ax.plot([s0["J3"]], [s0["J1"]], marker="*", ms=12, ls="none", color="k",
             label="S0 (the paper's passive strut, exact)")
+    for label, d in result["designs"].items():
+        ax.plot([d["J3"]], [d["J1"]], marker="D", ms=7, ls="none", color="0.25", label=label)
     bound = paper.constraints()["J3_max"]["value"]
     ax.axvline(bound, color="0.5", lw=0.8, ls=":")
     ax.annotate(f"eq. 23: J3 <= {bound:.1f} N", (bound, 1.0), xycoords=("data", "axes fraction"),

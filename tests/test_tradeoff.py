@@ -64,3 +64,18 @@ def test_the_pdd_front_is_the_lower_envelope():
 def test_bad_sweeps_are_refused():
     with pytest.raises(IsdrefError, match="points must be an integer of at least 2"):
         tradeoff.passive_curve("k1 | c", {"k1": 22000.0, "c": 1000.0}, points=1)
+
+
+def test_a_design_on_the_same_axes_gets_a_point_at_its_j3(s0):
+    rows = [{"stage": "linear", "feasible": True, "elements": 0, "expression": "k1 | c",
+             "params": {"k1": 22000.0, "c": 1000.0}}]
+    grid = {"cmin": np.array([0.0]), "cmax": np.array([1000.0]),
+            "J": [np.array([[1.6]]), np.array([[0.02]]), np.array([[1300.0]])]}
+    design = {"J1": 1.5, "J2": 0.02, "J3": 1400.0, "J1_ci95": [1.49, 1.51]}
+    tr = tradeoff.run({"networks": rows, "settings": {}}, grid, points=3,
+                      designs={"a design": design}).to_dict()
+    assert tradeoff.Tradeoff.from_dict(tr).to_dict() == tr
+    passive = tr["curves"][0]
+    assert [p["bound"] for p in passive["points"]].count(1400.0) == 1
+    assert tradeoff.least_j1(passive, 1400.0) < tradeoff.least_j1(passive, s0["J3"])
+    assert tr["designs"] == {"a design": design} and tr["curves"][-1]["points"][0]["J1"] == 1.6

@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import re
 import signal
 import sys
 import threading
@@ -1070,6 +1071,22 @@ def _on_sigterm(signum, frame):
     raise _Terminated()
 
 
+# the API's parameter names whose flag is not --name-with-dashes
+_FLAGS = {"minimize_what": "--minimize", "k1_bounds": "--k1", "out": "--render",
+          "values": "--set NAME=VALUE", "network": "--network EXPR", "law": "--controller"}
+
+
+def message(exc):
+    """An isdref error's message for the command line: the parameter it names (its first
+    whole-word mention) replaced by that parameter's flag."""
+    text = str(exc)
+    params = (exc.param,) if isinstance(exc.param, str) else exc.param or ()
+    for name in params:
+        flag = _FLAGS.get(name, "--" + name.replace("_", "-"))
+        text = re.sub(rf"(?<![\w-]){re.escape(name)}(?![\w-])", lambda m: flag, text, count=1)
+    return text
+
+
 def main(argv=None):
     """Entry point of the ``isdref`` console script; returns the exit code."""
     main_thread = threading.current_thread() is threading.main_thread()
@@ -1078,7 +1095,7 @@ def main(argv=None):
         args = make_parser().parse_args(argv)
         return args.func(args) or 0
     except IsdrefError as exc:
-        print(f"isdref: error: {exc}", file=sys.stderr)
+        print(f"isdref: error: {message(exc)}", file=sys.stderr)
         return exc.exit_code
     except (ArithmeticError, np.linalg.LinAlgError) as exc:     # last resort: never a traceback
         print(f"isdref: error: numerical failure ({type(exc).__name__}: {exc})", file=sys.stderr)

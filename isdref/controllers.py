@@ -243,9 +243,9 @@ def for_car(law, car, **options):
     name = car.layout.controlled
     if name is None:
         if law != "passive":
-            raise IsdrefError(f"the {law} law needs a controlled damper, a direct damper branch "
+            raise IsdrefError(f"{law!r} needs a controlled damper, a direct damper branch "
                               f"between the masses; {car.layout.expression!r} has none (use "
-                              "--controller passive, or add one: 'c | ...')")
+                              "law passive, or add one: 'c | ...')", param="law")
         ctrl = Controller(law, 0.0, 0.0, 0.0, **options)
         if not ctrl.ideal:
             raise IsdrefError(f"a damper lag or force limit needs a controlled damper; "

@@ -228,9 +228,11 @@ def optimize_h2(layout, free, bounds=None, minimize_what="J1", values=None, road
     free = list(free)
     _check_free(lay, free)
     if minimize_what not in OBJECTIVES:
-        raise IsdrefError(f"--minimize must be one of {', '.join(OBJECTIVES)}")
+        raise IsdrefError(f"minimize_what must be one of {', '.join(OBJECTIVES)}",
+                          param="minimize_what")
     if not isinstance(constraints, dict) and constraints not in CONSTRAINTS:
-        raise IsdrefError(f"--constraints must be one of {', '.join(CONSTRAINTS)}")
+        raise IsdrefError(f"constraints must be one of {', '.join(CONSTRAINTS)}",
+                          param="constraints")
     lower, upper = _bounds(lay, free, bounds or {})
     x0 = np.array([car0.params[n] for n in free])
     if np.any(x0 < lower):
@@ -338,13 +340,13 @@ def optimize_h2(layout, free, bounds=None, minimize_what="J1", values=None, road
 
 def _check_free(lay, free):
     if not free:
-        raise IsdrefError("--free needs at least one parameter")
+        raise IsdrefError("free needs at least one parameter", param="free")
     if len(set(free)) != len(free):
-        raise IsdrefError(f"--free names a parameter twice: {','.join(free)}")
+        raise IsdrefError(f"free names a parameter twice: {','.join(free)}", param="free")
     for name in free:
         if name not in lay.elements:
-            raise IsdrefError(f"--free {name}: not an element of {lay.expression!r} (elements: "
-                              f"{', '.join(lay.elements)})")
+            raise IsdrefError(f"free {name}: not an element of {lay.expression!r} (elements: "
+                              f"{', '.join(lay.elements)})", param="free")
 
 
 def _bounds(lay, free, given):
@@ -357,7 +359,7 @@ def _bounds(lay, free, given):
         upper.append(hi)
     for name in given:
         if name not in free:
-            raise IsdrefError(f"--bounds {name}: not a free parameter")
+            raise IsdrefError(f"bounds {name}: not a free parameter", param="bounds")
     return np.array(lower), np.array(upper)
 
 

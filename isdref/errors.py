@@ -7,6 +7,9 @@
   stationary state, a non-finite or implausible result): exit code 3.
 
 The command line prints ``isdref: error: <message>`` on stderr, without a traceback.
+Messages name the API's parameters (``free needs at least one parameter``); an error
+that names one says which in :attr:`IsdrefError.param`, and the command line puts its
+flag in the parameter's place (``--free needs at least one parameter``).
 """
 
 
@@ -15,9 +18,23 @@ class IsdrefError(ValueError):
 
     The command line prints ``isdref: error: <message>`` on stderr and exits with
     :attr:`exit_code` (2), without a traceback.
+
+    Parameters
+    ----------
+    message : str
+    param : str or tuple of str, optional
+        The API parameters the message names (the first mention of each is what the
+        command line replaces by its flag).
     """
 
     exit_code = 2
+
+    def __init__(self, message: str = "", param: str | tuple | None = None):
+        super().__init__(message)
+        self.param = param
+
+    def __reduce__(self):                # a worker's error reaches the parent with its param
+        return type(self), (str(self), self.param)
 
 
 class NumericalError(IsdrefError):

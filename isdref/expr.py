@@ -160,7 +160,7 @@ def bind(net, values):
     if isinstance(net, Element):
         if net.name not in values:
             raise IsdrefError(f"no value for element {net.name!r} ({net.unit}); give it with "
-                              f"--set {net.name}=VALUE")
+                              "values", param="values")
         return Element(net.kind, float(values[net.name]), net.name)
     return type(net)(tuple(bind(p, values) for p in net.parts))
 

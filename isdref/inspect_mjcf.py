@@ -93,8 +93,9 @@ def _check_interface(model):
                for n in names if n not in _names(model, kind, counts[kind])]
     if missing and mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TEXT, "isdref_kind") >= 0:
         raise IsdrefError("a half or full car (isdref.vehiclemjcf): inspect reads quarter-car "
-                          "models; check a vehicle with `isdref crosscheck --vehicle FILE.toml` "
-                          "or compare it with `isdref mjcf --vehicle`")
+                          "models; check a vehicle with the crosscheck of vehicles "
+                          "(isdref.crosscheck.check_vehicle) or compare it with the generator's "
+                          "model of its file (isdref.vehiclemjcf)")
     if missing:
         raise IsdrefError("not an isdref suspension model: missing " + ", ".join(missing))
 
@@ -537,18 +538,19 @@ def check_render_target(out):
     immutable folders are caught before any work)."""
     out = Path(out)
     if out.suffix.lower() != ".png":
-        raise IsdrefError(f"--render writes a PNG file; got {str(out)!r}")
+        raise IsdrefError(f"out: a rendering is a PNG file; got {str(out)!r}", param="out")
     folder = out.parent
     if not folder.is_dir():
-        raise IsdrefError(f"--render: folder {str(folder)!r} does not exist")
+        raise IsdrefError(f"out: folder {str(folder)!r} does not exist", param="out")
     if out.exists() and not out.is_file():
-        raise IsdrefError(f"--render: {str(out)!r} exists and is not a file")
+        raise IsdrefError(f"out: {str(out)!r} exists and is not a file", param="out")
     try:
         fd, probe = tempfile.mkstemp(prefix=".isdref-probe-", dir=folder)
         os.close(fd)
         os.unlink(probe)
     except OSError as exc:
-        raise IsdrefError(f"--render: cannot write into {str(folder)!r} ({exc.strerror})") from None
+        raise IsdrefError(f"out: cannot write into {str(folder)!r} ({exc.strerror})",
+                          param="out") from None
 
 
 def render(path, out, width=640, height=480):
@@ -578,7 +580,8 @@ def render(path, out, width=640, height=480):
     try:
         image.imsave(out, pixels)
     except OSError as exc:
-        raise IsdrefError(f"--render: cannot write {str(out)!r} ({exc.strerror})") from None
+        raise IsdrefError(f"out: cannot write {str(out)!r} ({exc.strerror})",
+                          param="out") from None
     return out
 
 

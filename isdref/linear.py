@@ -572,8 +572,8 @@ def summary(layout, values, damping, road, vehicle=None):
     car = build(layout, values, vehicle)
     if damping is not None:
         if not car.layout.controlled:
-            raise IsdrefError(f"--damping: {car.layout.expression!r} has no controlled damper "
-                              "(set its dampers with --set NAME=VALUE)")
+            raise IsdrefError(f"damping: {car.layout.expression!r} has no controlled damper "
+                              "(set its dampers with values)", param=("damping", "values"))
         car = build(car.layout, {**values, car.layout.controlled: damping}, vehicle)
     c = car.c
     rms = stationary_rms(car, c, road)

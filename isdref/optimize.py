@@ -233,7 +233,8 @@ class DesignProblem:
             if lay.group != "wang2024" or not lay.semi_active:
                 raise IsdrefError(f"{lay.name} has nothing to optimize in the paper's design "
                                   "problem (its semi-active layouts: S1-S4); for any other "
-                                  "network use the exact design, --objective h2")
+                                  "network use the exact design, objective h2",
+                                  param="objective")
             self.structure = lay.name
             self.free = _design_vars(self.structure)
         else:

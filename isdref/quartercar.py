@@ -87,7 +87,7 @@ def check_params(layout, values, vehicle=None):
     missing = [n for n in allowed if n not in out]
     if missing:
         raise IsdrefError(f"no value for {', '.join(missing)} in {layout.expression!r}; give "
-                          f"{'them' if len(missing) > 1 else 'it'} with --set NAME=VALUE")
+                          f"{'them' if len(missing) > 1 else 'it'} with values", param="values")
     out = {k: registry.check_value(k, out[k]) for k in allowed}
     for name in VEHICLE_PARAMS:
         if out[name] <= 0:

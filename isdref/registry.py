@@ -132,13 +132,13 @@ class Layout:
 def check_controlled(template, name):
     """Refuse a controlled damper that is not a direct damper branch between the masses."""
     if name not in expr.names(template):
-        raise IsdrefError(f"--controlled {name}: no element {name!r} in "
-                          f"{expr.format(template)!r}")
+        raise IsdrefError(f"controlled {name}: no element {name!r} in "
+                          f"{expr.format(template)!r}", param="controlled")
     direct = [p for p in expr.direct_branches(template) if isinstance(p, Element)]
     if not any(p.name == name and p.kind == "damper" for p in direct):
-        raise IsdrefError(f"--controlled {name}: a semi-active law needs its damper as a direct "
+        raise IsdrefError(f"controlled {name}: a semi-active law needs its damper as a direct "
                           f"branch between the masses (in parallel with the rest of "
-                          f"{expr.format(template)!r}); {name!r} is not one")
+                          f"{expr.format(template)!r}); {name!r} is not one", param="controlled")
 
 
 def _entry(name, raw):
@@ -182,7 +182,7 @@ def get(name):
         if key in entries:
             return entries[key]
     raise IsdrefError(f"unknown layout {name!r}; choose one of {', '.join(entries)} or give "
-                      "a network expression with --network")
+                      "the strut as network (an expression)", param="network")
 
 
 def match(expression):
@@ -277,7 +277,7 @@ def resolve(name=None, network=None, controlled=None):
         When neither or both are given, or for an unknown name.
     """
     if (name is None) == (network is None):
-        raise IsdrefError("name a layout (e.g. S4) or give --network EXPR, not both")
+        raise IsdrefError("name a layout (e.g. S4) or give network, not both", param="network")
     if network is not None:
         return layout_for(network, controlled)
     return _with_controlled(get(name), controlled)

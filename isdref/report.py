@@ -1740,8 +1740,8 @@ def _chromium():
         path = shutil.which(name)
         if path:
             return path
-    raise IsdrefError("--pdf needs Chromium (no 'chromium' or 'chromium-browser' on PATH); "
-                      "install it or leave out --pdf")
+    raise IsdrefError("pdf needs Chromium (no 'chromium' or 'chromium-browser' on PATH); "
+                      "install it, or do without the PDF", param="pdf")
 
 
 def _print_pdf(browser, page, pdf, timeout=300):

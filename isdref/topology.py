@@ -134,19 +134,20 @@ class Settings:
         if self.k1_bounds is not None:
             lo, hi = (float(v) for v in self.k1_bounds)
             if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo <= hi):
-                raise IsdrefError(f"--k1 must be 0 < LOW <= HIGH in N/m, got {lo:g}:{hi:g}")
+                raise IsdrefError(f"k1_bounds must be 0 < LOW <= HIGH in N/m, got {lo:g}:{hi:g}",
+                                  param="k1_bounds")
             object.__setattr__(self, "k1_bounds", (lo, hi))
         if self.reading not in READINGS:
-            raise IsdrefError(f"--reading must be one of {', '.join(READINGS)}")
+            raise IsdrefError(f"reading must be one of {', '.join(READINGS)}", param="reading")
         if self.fixed_c is not None:
             registry.check_value("c", self.fixed_c)
         for name in ("starts", "top", "budget", "band_seeds"):
             if getattr(self, name) < 1:
-                raise IsdrefError(f"--{name.replace('_', '-')} must be >= 1")
+                raise IsdrefError(f"{name} must be >= 1", param=name)
         if self.bound_starts < 0:
-            raise IsdrefError("--bound-starts must be >= 0")
+            raise IsdrefError("bound_starts must be >= 0", param="bound_starts")
         if not (self.duration > 0 and self.dt > 0 and math.isfinite(self.duration)):
-            raise IsdrefError("--duration and --dt must be positive")
+            raise IsdrefError("duration and dt must be positive", param=("duration", "dt"))
         object.__setattr__(self, "seeds", tuple(int(s) for s in self.seeds))
 
     def key(self, stage):
@@ -604,16 +605,17 @@ class Store:
         self.created = not existed
         try:
             if existed and not _is_store(path):
-                raise IsdrefError(f"--store {path}: exists and is not an isdref topology store; "
-                                  "refusing to touch it")
+                raise IsdrefError(f"store {path}: exists and is not an isdref topology store; "
+                                  "refusing to touch it", param="store")
             if existed and not (os.access(path, os.W_OK) and os.stat(path).st_mode & 0o222):
-                raise IsdrefError(f"--store {path}: is read-only; a search must record its rows")
+                raise IsdrefError(f"store {path}: is read-only; a search must record its rows",
+                                  param="store")
             self.db = sqlite3.connect(path)
             self.db.execute(f"CREATE TABLE IF NOT EXISTS {_TABLE} (settings TEXT, stage TEXT, "
                             "expression TEXT, row TEXT, PRIMARY KEY (settings, stage, expression))")
             self.db.commit()
         except sqlite3.Error as exc:
-            raise IsdrefError(f"--store {path}: {exc}") from None
+            raise IsdrefError(f"store {path}: {exc}", param="store") from None
 
     def done(self, key, stage):
         """{expression: row} finished under these settings.
@@ -631,7 +633,8 @@ class Store:
                                   "AND stage = ?", (key, stage))
             rows = cur.fetchall()
         except sqlite3.Error as exc:
-            raise IsdrefError(f"--store {self.path}: cannot be read ({exc})") from None
+            raise IsdrefError(f"store {self.path}: cannot be read ({exc})",
+                              param="store") from None
         out = {}
         for expression, text in rows:
             try:
@@ -639,8 +642,9 @@ class Store:
             except (TypeError, ValueError):
                 row = None
             if not (isinstance(row, dict) and row.get("expression") == expression):
-                raise IsdrefError(f"--store {self.path}: the row for {expression!r} is not one "
-                                  "isdref wrote (corrupt); use another store or remove it")
+                raise IsdrefError(f"store {self.path}: the row for {expression!r} is not one "
+                                  "isdref wrote (corrupt); use another store or remove it",
+                                  param="store")
             out[expression] = row
         return out
 
@@ -654,7 +658,8 @@ class Store:
                             (key, stage, row["expression"], json.dumps(row)))
             self.db.commit()
         except sqlite3.Error as exc:
-            raise IsdrefError(f"--store {self.path}: cannot be written ({exc})") from None
+            raise IsdrefError(f"store {self.path}: cannot be written ({exc})",
+                              param="store") from None
 
     def close(self):
         """Close the file; a store this run created and left empty is removed."""
@@ -893,11 +898,12 @@ def run(settings, stage="linear", scheduler=None, workers=None, store=None, prog
         ``evals_per_s``, ``seconds``.
     """
     if stage not in STAGES:
-        raise IsdrefError(f"--stage must be one of {', '.join(STAGES)}")
+        raise IsdrefError(f"stage must be one of {', '.join(STAGES)}", param="stage")
     if stage == "pdd" and (settings.vehicle != registry.DEFAULT_VEHICLE
                            or settings.k1_bounds is not None):
-        raise IsdrefError("the PDD stage is the paper's design problem (eqs. 22-24) on its car: "
-                          "--vehicle and --k1 apply to the exact stage (--stage linear)")
+        raise IsdrefError("vehicle and k1_bounds apply only to stage linear, the exact one: the "
+                          "PDD one is the paper's design problem (eqs. 22-24) on its car",
+                          param=("vehicle", "k1_bounds", "stage"))
     t0 = time.perf_counter()
     cands = candidates(settings)
     baseline = {"expression": BASELINE, "network": "", "elements": 0, "counts": [0, 0, 0],

@@ -579,7 +579,7 @@ def track_paths(road, n_steps, dt, rng, kind, tracks=1, track=1.5, pre=0):
         return np.array([RoadStream(road, dt, rng).take(n, include_start=True)
                          for _ in range(2)])
     if road.omega_c <= 0:
-        raise IsdrefError("correlated tracks need a filtered road (--road filtered)")
+        raise IsdrefError("correlated tracks need the filtered road of eq. 14")
     A, B, C = track_filters(road, track)
     from scipy.linalg import expm, solve_continuous_lyapunov
     F = expm(A * dt)                                               # exact discretization

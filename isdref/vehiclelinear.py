@@ -57,8 +57,8 @@ QUAD_EPSREL = 1e-8           # relative tolerance of rms_spectral's quadrature
 def check_road(road):
     """A vehicle needs the filtered road of eq. 14 (module docstring)."""
     if road.omega_c <= 0:
-        raise IsdrefError("the half and full cars take the filtered road of eq. 14 (--road "
-                          "filtered) only: with road-velocity white noise the elevation is a "
+        raise IsdrefError("the half and full cars take the filtered road of eq. 14 only: with "
+                          "road-velocity white noise the elevation is a "
                           "random walk, and their exact reference, which sums the front and "
                           "the delayed rear wheels' responses, needs a stationary road state; "
                           "the quarter car takes both roads")

@@ -17,3 +17,15 @@ def table2_result():
     settings), computed once per session for every test that reads it."""
     from isdref import table2
     return table2.evaluate(seeds=8, duration=50.0)
+
+
+@pytest.fixture(scope="session")
+def smoke_report(tmp_path_factory):
+    """A smoke-profile report (the machinery; its statistics mean nothing), with its PDF
+    where Chromium is, written once per session for every test that reads one."""
+    import shutil
+    from isdref import report
+    out = tmp_path_factory.mktemp("rep") / "report"
+    report.write(out, "smoke", pdf=bool(shutil.which("chromium")
+                                       or shutil.which("chromium-browser")))
+    return out

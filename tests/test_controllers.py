@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from isdref import controllers as K
-from isdref import quartercar
+from isdref import cli, quartercar
 from isdref.errors import IsdrefError
 
 # no subnormal numbers: a force or damping of 5e-324 is no physics, and their round-off
@@ -137,8 +137,9 @@ def test_for_car_without_a_controlled_damper():
     with pytest.raises(IsdrefError) as err:
         K.for_car("skyhook", car)
     assert str(err.value) == (
-        "the skyhook law needs a controlled damper, a direct damper branch between the "
-        "masses; 'k | (c + b)' has none (use --controller passive, or add one: 'c | ...')")
+        "'skyhook' needs a controlled damper, a direct damper branch between the "
+        "masses; 'k | (c + b)' has none (use law passive, or add one: 'c | ...')")
+    assert cli.message(err.value).endswith("(use --controller passive, or add one: 'c | ...')")
 
 
 def test_unknown_controller_options_are_one_line_everywhere():

@@ -78,7 +78,7 @@ def test_paper_constraints_are_respected():
     (dict(free=["c", "c"]), "twice"),
     (dict(free=["c"], bounds={"c": (5.0, 1.0)}), "low < high"),
     (dict(free=["c"], bounds={"b": (0.0, 1.0)}), "not a free parameter"),
-    (dict(free=["c"], minimize_what="J9"), "--minimize"),
+    (dict(free=["c"], minimize_what="J9"), "minimize_what must be one of"),
 ])
 def test_bad_design_input(kwargs, words):
     with pytest.raises(IsdrefError, match=words):

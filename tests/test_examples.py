@@ -16,7 +16,7 @@ def test_there_are_eight_examples_or_more():
 
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=[p.stem for p in EXAMPLES])
-def test_example_runs(path, tmp_path):
+def test_example_runs(path, tmp_path, request):
     if "render" in path.read_text() and not ctypes.util.find_library("OSMesa"):
         pytest.skip("libosmesa6 not installed (make test installs it as root)")
     # an Agg backend whose show() saves the figure: the example must draw something
@@ -30,6 +30,10 @@ def test_example_runs(path, tmp_path):
                                                       os.environ.get("PYTHONPATH", "")]))
     if ctypes.util.find_library("OSMesa"):
         env["MUJOCO_GL"] = "osmesa"           # the offscreen renderer, chosen before import
+    if "ISDREF_REPORT" in path.read_text():
+        # the example reads a report's results: the session's smoke report (writing one
+        # is the report tests' job), not a second one
+        env["ISDREF_REPORT"] = str(request.getfixturevalue("smoke_report"))
     out = subprocess.run([sys.executable, str(path)], capture_output=True, text=True,
                          cwd=tmp_path, env=env)
     assert out.returncode == 0, out.stderr[-3000:]

@@ -207,7 +207,9 @@ def test_bind_values_and_missing_value_message():
     assert type(net.parts[0].value) is float
     with pytest.raises(IsdrefError) as err:
         expr.bind(expr.parse("k | b2"), {"k": 1.0})
-    assert str(err.value) == "no value for element 'b2' (kg); give it with --set b2=VALUE"
+    assert str(err.value) == "no value for element 'b2' (kg); give it with values"
+    assert cli.message(err.value) == ("no value for element 'b2' (kg); give it with --set "
+                                      "NAME=VALUE")
 
 
 def test_without_and_direct_branches():

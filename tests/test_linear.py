@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from isdref import linear, networks, paper, quartercar
+from isdref import cli, linear, networks, paper, quartercar
 from isdref.errors import IsdrefError, NumericalError
 from isdref.road import Road
 
@@ -469,8 +469,10 @@ def test_summary_uses_the_vehicle(damping):
 def test_summary_damping_needs_a_controlled_damper():
     with pytest.raises(IsdrefError) as err:
         linear.summary("series", {}, 1000.0, Road())
-    assert str(err.value) == ("--damping: 'k | (c + b)' has no controlled damper "
-                              "(set its dampers with --set NAME=VALUE)")
+    assert str(err.value) == ("damping: 'k | (c + b)' has no controlled damper "
+                              "(set its dampers with values)")
+    assert cli.message(err.value) == ("--damping: 'k | (c + b)' has no controlled damper "
+                                      "(set its dampers with --set NAME=VALUE)")
 
 
 def test_rms_standard_error_against_spectral_integral():

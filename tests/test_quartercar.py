@@ -67,11 +67,9 @@ def test_check_params_overrides_vehicle_and_damping_range():
     ("conventional", {"mu": -1}, "parameter mu must be >= 0, got -1.0"),
     ("conventional", {"k": "soft"}, "parameter k must be a number, got 'soft'"),
     ("conventional", {"cmin": 3000, "cmax": 2000}, "cmin (3000) must not exceed cmax (2000)"),
-    ("k2 | c", {"k2": 1e4}, "no value for c, cmin, cmax in 'k2 | c'; give them with --set "
-                            "NAME=VALUE"),
-    ("k2 | c", {"c": 1e3}, "no value for k2 in 'k2 | c'; give it with --set NAME=VALUE"),
-    ("k2 | k3 | c", {"c": 1e3}, "no value for k2, k3 in 'k2 | k3 | c'; give them with --set "
-                                "NAME=VALUE"),
+    ("k2 | c", {"k2": 1e4}, "no value for c, cmin, cmax in 'k2 | c'; give them with values"),
+    ("k2 | c", {"c": 1e3}, "no value for k2 in 'k2 | c'; give it with values"),
+    ("k2 | k3 | c", {"c": 1e3}, "no value for k2, k3 in 'k2 | k3 | c'; give them with values"),
 ])
 def test_check_params_refusals_name_the_parameter(text, values, message):
     layout = quartercar.resolve(text)

@@ -19,11 +19,9 @@ CHROMIUM = bool(shutil.which("chromium") or shutil.which("chromium-browser"))
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory):
-    out = tmp_path_factory.mktemp("rep") / "report"
+def built(smoke_report):
     # the machinery; the quick profile's numbers: benchmarks. The PDF where Chromium is
-    report.write(out, "smoke", pdf=CHROMIUM)
-    return out
+    return smoke_report
 
 
 @pytest.fixture(scope="module")
@@ -289,7 +287,7 @@ def test_bad_profile_and_target(tmp_path):
 
 def test_pdf_without_chromium_says_so_before_any_work(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(report.shutil, "which", lambda name: None)
-    with pytest.raises(IsdrefError, match="--pdf needs Chromium"):
+    with pytest.raises(IsdrefError, match="^pdf needs Chromium"):
         report.write(tmp_path / "r", "smoke", pdf=True)
     assert cli.main(["report", "--out", str(tmp_path / "r"), "--profile", "smoke",
                      "--pdf"]) == 2

@@ -162,7 +162,7 @@ def test_the_literatures_setting_reproduces_smith_and_wangs_optima():
     assert "vs S0" not in res["verdict"]["answer"]
     text = "\n".join(topology.format_text(res))
     assert "smith_wang2004" in text and "white noise" in text and "[60000, 60000]" in text
-    with pytest.raises(IsdrefError, match="PDD stage"):
+    with pytest.raises(IsdrefError, match="apply only to stage linear"):
         topology.run(s, stage="pdd", scheduler="serial")
 
 

@@ -20,7 +20,14 @@ settings.register_profile("isdref", derandomize=True)
 settings.load_profile("isdref")
 
 _KEEP = os.environ.get("ISDREF_TEST_CACHE") == "keep"
-_ROOT = None if _KEEP else tempfile.mkdtemp(prefix="isdref-test-cache-")
+# pytest-xdist's workers inherit the folder the controlling process made (and leave its
+# removal to it): one session, one set of caches, each kernel compiled once
+_WORKER = "PYTEST_XDIST_WORKER" in os.environ and "ISDREF_TEST_ROOT" in os.environ
+_ROOT = None if _KEEP else (os.environ["ISDREF_TEST_ROOT"] if _WORKER
+                            else tempfile.mkdtemp(prefix="isdref-test-cache-"))
+if _ROOT is not None and not _WORKER:
+    os.environ["ISDREF_TEST_ROOT"] = _ROOT
+    os.environ["ISDREF_TEST_ROOT_OWNER"] = str(os.getpid())      # tests/test_suite.py
 if _ROOT is not None:
     for var, sub in (("ISDREF_CACHE_DIR", "isdref"), ("NUMBA_CACHE_DIR", "numba"),
                      ("MPLCONFIGDIR", "matplotlib"), ("DASK_TEMPORARY_DIRECTORY", "dask"),
@@ -35,5 +42,5 @@ def pytest_report_header(config):
 
 
 def pytest_unconfigure(config):
-    if _ROOT is not None:
+    if _ROOT is not None and not _WORKER:
         shutil.rmtree(_ROOT, ignore_errors=True)       # the folder this session made

@@ -30,3 +30,11 @@ def test_the_session_writes_its_caches_to_its_own_folder():
     assert _jit.build_dir().is_relative_to(root)
     for var in ("NUMBA_CACHE_DIR", "MPLCONFIGDIR", "DASK_TEMPORARY_DIRECTORY", "XDG_CACHE_HOME"):
         assert Path(os.environ[var]).is_relative_to(root), var
+
+
+def test_xdist_workers_share_the_controllers_cache_folder():
+    # a worker that made a folder of its own would compile every kernel again
+    if os.environ.get("ISDREF_TEST_CACHE") == "keep" or "PYTEST_XDIST_WORKER" not in os.environ:
+        return
+    assert os.environ["ISDREF_TEST_ROOT_OWNER"] != str(os.getpid())   # made by the controller
+    assert Path(os.environ["ISDREF_CACHE_DIR"]).parent == Path(os.environ["ISDREF_TEST_ROOT"])

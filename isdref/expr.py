@@ -187,6 +187,33 @@ def format(net):
     return describe(net)
 
 
+def readable(net):
+    """The expression of `net` with each group's single elements before its sub-groups:
+    the same network, nested groups of one kind merged, read without opening two
+    brackets at once where an element can come first (the form the report prints).
+
+    Parameters
+    ----------
+    net : str or network
+
+    Examples
+    --------
+    >>> readable("k1 | ((k2 | b) + k3)")
+    'k1 | (k3 + (k2 | b))'
+    """
+    return describe(_elements_first(parse(net) if isinstance(net, str) else net))
+
+
+def _elements_first(net):
+    if isinstance(net, Element):
+        return net
+    parts = tuple(_elements_first(p) for p in net.parts)
+    if isinstance(net, Bridge):
+        return Bridge(parts)                              # its parts' order is its topology
+    flat = [q for p in parts for q in (p.parts if type(p) is type(net) else (p,))]
+    return type(net)(tuple(sorted(flat, key=lambda p: not isinstance(p, Element))))
+
+
 def _key(net):
     if isinstance(net, Element):
         return (0, net.kind, net.name)

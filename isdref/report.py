@@ -44,7 +44,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from . import (crosscheck, decomposition, figures, fullvehicle, linear,  # noqa: E402
+from . import (crosscheck, decomposition, expr, figures, fullvehicle, linear,  # noqa: E402
                nonlinear, optimize, outdir, paper, quartercar, schematic, standard,
                strictjson, table2, topology, tradeoff, vehicle, vehiclemjcf)
 from .errors import IsdrefError  # noqa: E402
@@ -367,17 +367,17 @@ def _figures(d4, ds):
 
 _T2_WHERE = {"C1": "changes vs S0 table", "C2": "Table 2 regression", "C3": "Table 2 regression"}
 _T2_ROWS = {"C1": "change vs S0 (%)", "C2": "J1 (m/s^2)", "C3": "J3 (N)"}
-_LOW_DAMPING = 1e-3          # a mode this lightly damped: no finite run reaches its RMS
 
 
 def _table2_claims(t2, lin):
     """Table 2's findings C1-C3 with the evidence they point to and a one-line summary."""
     claims = [dict(c) for c in t2["analysis"]["findings"]]
+    duration = t2["analysis"]["config"]["duration"]
     summaries = {"C1": _summary_c1, "C2": _summary_c2, "C3": _summary_c3}
     for c in claims:
         c["where"] = _T2_WHERE[c["claim"]]
         c["row_label"] = _T2_ROWS[c["claim"]]
-        c["summary"] = summaries[c["claim"]](c, lin)
+        c["summary"] = summaries[c["claim"]](c, lin, duration)
     return claims
 
 
@@ -387,23 +387,35 @@ def _runs(seeds, duration):
     return f"{n} seed{'' if n == 1 else 's'} x {duration:g} s"
 
 
+def _strut(text):
+    """A strut's expression as the report prints it (:func:`isdref.expr.readable`); text that
+    is no expression (``'open'``, a label, None) as it is."""
+    if not isinstance(text, str):
+        return text
+    try:
+        return expr.readable(text)
+    except IsdrefError:
+        return text
+
+
 def _pct_band(mean, band, ci=None):
     """A change in %, its mean's 95 % interval when given, and the band of single runs."""
     interval = f"95 % CI {ci[0]:+.1f} to {ci[1]:+.1f} %; " if ci else ""
     return f"{mean:+.1f} % ({interval}band {band[0]:+.1f} to {band[1]:+.1f} %)"
 
 
-def _summary_c1(c, lin):
+def _summary_c1(c, lin, duration):
     parts = []
     for k in ("J1", "J2"):
         lo, hi = c["ours_band"][k]
         inside = lo <= c["paper"][k] <= hi
-        parts.append(f"{k} {_pct_band(c['ours'][k], (lo, hi))} against the paper's "
+        ci = c.get("ours_ci95", {}).get(k)          # results.json written before it had one
+        parts.append(f"{k} {_pct_band(c['ours'][k], (lo, hi), ci)} against the paper's "
                      f"{c['paper'][k]:+.1f} %: {'inside' if inside else 'outside'} the band")
     return "S4's change vs S0: " + "; ".join(parts)
 
 
-def _summary_c2(c, lin):
+def _summary_c2(c, lin, duration):
     names = list(c["ours"])
     order = " > ".join(names)
     values = ", ".join(f"{n} {c['ours'][n]:.4g}" for n in names)
@@ -413,13 +425,15 @@ def _summary_c2(c, lin):
     text = "J1 does not fall " + order + ": " + "; ".join(
         f"{b} {c['ours'][b]:.4g} >= {a} {c['ours'][a]:.4g} m/s^2" for a, b in broken)
     weak = [r for r in lin if r["structure"] in {n for pair in broken for n in pair}
-            and r["min_damping_ratio"] < _LOW_DAMPING]
-    return text + "".join(f"; {r['structure']} keeps a {r['min_damping_freq_hz']:.3g} Hz mode "
-                          f"with damping ratio {r['min_damping_ratio']:.2g} at c = 1000 N s/m"
+            and not _settles(r, duration)]
+    return text + "".join(f"; {r['structure']}'s value is no stationary statistic: its "
+                          f"{r['min_damping_freq_hz']:.3g} Hz mode (damping ratio "
+                          f"{r['min_damping_ratio']:.2g} at c = 1000 N s/m) decays in "
+                          f"{_num(r['slowest_decay_s'])} s, against {_num(duration)} s runs"
                           for r in weak)
 
 
-def _summary_c3(c, lin):
+def _summary_c3(c, lin, duration):
     j3 = list(c["ours"].values())
     bound = next(iter(c["paper"].values()))
     on = all(abs(v / bound - 1) < 0.01 for v in j3)
@@ -429,8 +443,19 @@ def _summary_c3(c, lin):
 
 # --- tables (CSV: every number at full precision) -----------------------------------------
 
+def _stationary_note(row, duration):
+    """'yes' when a run of `duration` s settles (:func:`_settles`), else why its mean is no
+    stationary statistic."""
+    if _settles(row, duration):
+        return "yes"
+    return (f"no: its slowest mode decays in {_num(row['slowest_decay_s'])} s, a run lasts "
+            f"{_num(duration)} s")
+
+
 def _tables(res):
     t2 = res["table2"]
+    duration = t2["analysis"]["config"]["duration"]
+    stationary = {r["structure"]: _stationary_note(r, duration) for r in res["linear"]}
     rows = []
     for name in table2.STRUCTURES:
         r = t2[name]
@@ -440,7 +465,7 @@ def _tables(res):
                          "paper": r["paper"][k], "ours_mean": c["mean"],
                          "ci95_low": c["ci95"][0], "ci95_high": c["ci95"][1],
                          "band_5": c["band"][0], "band_95": c["band"][1],
-                         "verdict": c["verdict"]})
+                         "verdict": c["verdict"], "stationary": stationary[name]})
     t1 = paper.table1()
     tables = {
         "table1": pd.DataFrame([{"name": k, "value": v["value"], "unit": v["unit"],
@@ -451,8 +476,8 @@ def _tables(res):
                                   for k, v in t2["analysis"]["s0_exact"].items()]),
         "linear": pd.DataFrame([{**{k: r[k] for k in ("structure", "J1", "J2", "J3", "stable",
                                                       "min_damping_ratio",
-                                                      "min_damping_freq_hz", "stationary",
-                                                      "slowest_decay_s", "network")},
+                                                      "min_damping_freq_hz", "slowest_decay_s")},
+                                 "network": _strut(r["network"]),
                                  "settles": _settles(r, t2["analysis"]["config"]["duration"])}
                                 for r in res["linear"]]),
         "crosscheck": pd.DataFrame([{"structure": s, "check": c, "error": v["error"],
@@ -461,7 +486,7 @@ def _tables(res):
                                     for c, v in checks.items() if "error" in v]),
         "controllers": pd.DataFrame(res["controllers"]),
         "standard_layouts": pd.DataFrame([
-            {"layout": r["layout"], "network": r["expression"], "k (kN/m)": r["k"] / 1e3,
+            {"layout": r["layout"], "network": _strut(r["expression"]), "k (kN/m)": r["k"] / 1e3,
              "objective": r["objective"], "optimum": r["J"],
              "improvement over k | c (%)": r["improvement_pct"], "converged": r["converged"],
              "values": ", ".join(f"{k} = {v:.4g}" for k, v in r["params"].items())}
@@ -471,14 +496,15 @@ def _tables(res):
                                  "bound J2": r["limits"][1], "bound J3": r["limits"][2],
                                  "feasible": r["feasible"],
                                  "active": ", ".join(r["active_constraints"]) or "none",
-                                 "network": r["network"], "evaluations": r["n_evals"],
+                                 "network": _strut(r["network"]), "evaluations": r["n_evals"],
                                  "seconds": r["seconds"], **r["params"]}
                                 for r in res["design"]]),
         "changes_vs_s0": pd.DataFrame([{"structure": s, "quantity": k, "ours_pct": v["mean_pct"],
                                         "ci95_low": v["ci95_pct"][0],
                                         "ci95_high": v["ci95_pct"][1],
                                         "band_5": v["band_pct"][0], "band_95": v["band_pct"][1],
-                                        "paper_pct": v["paper_pct"], "within": v["within"]}
+                                        "paper_pct": v["paper_pct"], "within": v["within"],
+                                        "stationary": stationary[s]}
                                        for s, q in t2["analysis"]["changes_vs_s0"].items()
                                        for k, v in q.items()]),
         "band_ratios": pd.DataFrame([{"band": k, "S4/S0 power": v,
@@ -541,8 +567,8 @@ def _vehicle_tables(res):
                       "seat W_k RMS (%)": ch["iso2631"]["seat_wk"]["rms"],
                       "seat VDV (%)": ch["iso2631"]["seat_wk"]["vdv"],
                       "corner J3: worst (%)": min(j3), "quarter car J3 (%)": ch["quarter"]["J3"]})
-    xc = [{"check": k, "error": v["error"], "threshold": v["threshold"], "pass": v["pass"]}
-          for k, v in res["vehicle_crosscheck"].items() if "error" in v]
+    xc = [{"check": _VEHICLE_CHECKS.get(k, k), "error": v["error"], "threshold": v["threshold"],
+           "pass": v["pass"]} for k, v in res["vehicle_crosscheck"].items() if "error" in v]
     return {"vehicle_corners": pd.DataFrame(corners), "vehicle_body": pd.DataFrame(body),
             "vehicle_sweep": pd.DataFrame(sweep), "vehicle_crosscheck": pd.DataFrame(xc)}
 
@@ -557,7 +583,7 @@ def _topology_tables(t):
                            for c in t["counts"]])
     lin = [r for r in t["networks"] if r["stage"] == "linear"]
     ranking = pd.DataFrame([{
-        "rank": i + 1, "strut": r["expression"], "paper": r["paper"] or "",
+        "rank": i + 1, "strut": _strut(r["expression"]), "paper": r["paper"] or "",
         "n": r["elements"], "what the optimum is": r["effective"],
         "J1 (m/s^2)": r["J1"], "J1 vs S0 (%)": _pct(r["J1"], s0),
         "J1 vs k1 | c (%)": _pct(r["J1"], base), "J2 (m)": r["J2"], "J3 (N)": r["J3"],
@@ -577,14 +603,14 @@ def _topology_tables(t):
                             else "no network of <= 4 elements"),
             "k1 (N/m)": b["k1"], "c (N s/m)": b["c"],
             "starts at it": f"{b['hits']} of {b['starts']}",
-            "best searched network": b["best"] or "none feasible",
+            "best searched network": _strut(b["best"]) or "none feasible",
             "its J1 (m/s^2)": b["best_J1"], "gap to the limit (%)": b["gap_percent"]}
             for b in t["bounds"]])
     pdd = [r for r in t["networks"] if r["stage"] == "pdd"]
     if pdd:
         sb = t["s0_band"]["J1"]["mean"]
         out["topology_pdd"] = pd.DataFrame([{
-            "strut": r["expression"], "paper": r["paper"] or "",
+            "strut": _strut(r["expression"]), "paper": r["paper"] or "",
             "J1 pooled (m/s^2)": r["J1"], "J3 pooled (N)": r["J3"], "feasible": r["feasible"],
             "J1 fresh seeds (m/s^2)": r["band"] and r["band"]["J1"]["mean"],
             "band 5-95 %": (f"{r['band']['J1']['band'][0]:.4g}-{r['band']['J1']['band'][1]:.4g}"
@@ -592,7 +618,7 @@ def _topology_tables(t):
             "J1 vs S0 (%)": _pct(r["band"] and r["band"]["J1"]["mean"], sb)} for r in pdd])
     if t["crosscheck"]:
         out["topology_crosscheck"] = pd.DataFrame([{
-            "strut": c["expression"], "largest error": max(c["errors"].values()),
+            "strut": _strut(c["expression"]), "largest error": max(c["errors"].values()),
             "worst check": max(c["errors"], key=c["errors"].get), "pass": c["pass"]}
             for c in t["crosscheck"]])
     return out
@@ -664,7 +690,7 @@ def _topology_sentence(t):
     n, size = sum(c["searched"] for c in t["counts"]), t["settings"]["max_elements"]
     text = (f"of {n} network{'s' * (n != 1)} T of at most {size} element{'s' * (size != 1)} "
             f"in k1 | c | T, the best under the paper's "
-            f"constraints is {best['expression']} (J1 {best['J1']:.4g} m/s^2, "
+            f"constraints is {_strut(best['expression'])} (J1 {best['J1']:.4g} m/s^2, "
             f"{v['best_vs_S0_pct']:+.1f} % vs S0, {v['best_vs_baseline_pct']:+.2f} % vs k1 | c "
             "alone)") if best else "no feasible network"
     if v.get("S4_J1") is not None:
@@ -712,10 +738,19 @@ def _is_number(v):
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
+_PCT_RESOLUTION = 5e-5      # %: a change smaller than this is printed as 0 (the CSV keeps it)
+
+
 def _md_table(df):
-    """A DataFrame as a Markdown table; numeric columns right-aligned."""
+    """A DataFrame as a Markdown table; numeric columns right-aligned; in a column of
+    changes (its name says ``(%)``), a change below 5e-5 % as 0 (the CSV keeps it)."""
     cols = list(df.columns)
     values = [[_scalar(v) for v in row] for row in df.itertuples(index=False)]
+    pct = [j for j, c in enumerate(cols) if "(%)" in str(c)]
+    for row in values:
+        for j in pct:
+            if _is_number(row[j]) and abs(row[j]) < _PCT_RESOLUTION:
+                row[j] = 0
     numeric = [all(_is_number(r[j]) or r[j] is None for r in values) for j in range(len(cols))]
     out = ["| " + " | ".join(_cell(c) for c in cols) + " |",
            "|" + "".join("---:|" if n else "---|" for n in numeric)]
@@ -771,9 +806,11 @@ class Detail:
 
 @dataclasses.dataclass
 class Section:
-    """One section of the report: rendered as body, figures, tables, details.
+    """One section of the report: rendered as body, figures, tables, more text, details.
 
-    ``break_before`` starts it on a new page when printed.
+    ``after`` is prose shown below the figures and tables (the findings' first screen puts
+    its decomposition table right after the answer); ``break_before`` starts the section
+    on a new page when printed.
     """
 
     id: str
@@ -783,6 +820,7 @@ class Section:
     tables: tuple = ()
     details: tuple = ()
     break_before: bool = True
+    after: str = ""
 
 
 def _ref(anchor):
@@ -825,12 +863,16 @@ def _sec_findings(res, tables):
              f"between {min(rel):+.0f} and {max(rel):+.0f} % of")
     s0 = a["s0_exact"]["J1"]
     gap = 100 * s0["gap_rel"]
-    text = [
+    dec = decomposition.Decomposition(**res["decomposition"])
+    lead = [
         f"**Does the paper reproduce? {answer}** Of its {len(claims)} claims "
         f"({_ref('tab-verdicts')}), {counts}. Its headline number, S4's change of J1 against "
         f"the passive S0 on common roads ({_runs(cfg['seeds'], cfg['duration'])}; interval: of "
         f"the mean; band: 5-95 % of single runs): {head} ({_ref('tab-changes_vs_s0')}).",
-        "",
+        "", f"**Can I trust it?** {_trust_sentence(res)}", "",
+        f"**Where the gain comes from** ({_ref('tab-decomposition')}): "
+        f"{decomposition.sentence(dec)}."]
+    text = [
         f"Our absolute J1-J3 of S0-S4 are {level} the paper's ({_ref('tab-table2')}): the paper's "
         f"S0 row lies {abs(gap):.1f} % {'below' if gap < 0 else 'above'} the exact stationary "
         f"J1 of its own passive model ({s0['paper']:.4g} vs {s0['exact']:.4g} m/s^2, "
@@ -841,30 +883,32 @@ def _sec_findings(res, tables):
     short = [f"- **{_badge(c['verdict'])}** {c['claim']}: {c['summary']}."
              for c in claims if c["verdict"] != "reproduced"]
     text += ["", "Where it falls short:", ""] + short if short else []
-    checks = [v for c in res["crosscheck"].values() for v in c.values() if "error" in v]
-    failed = sum(not v["pass"] for v in checks)
-    dec = decomposition.Decomposition(**res["decomposition"])
-    text += ["", f"**Where the gain comes from** ({_ref('tab-decomposition')}): "
-             f"{decomposition.sentence(dec)}."]
     like = _tradeoff_designs(res["tradeoff"])
     if like:
         text += ["", f"**At equal tire load** ([Trade-off](#tradeoff)), where the table above "
                      f"compares struts with different J3: {like.strip()}"]
-    text += ["", f"The engines agree: {len(checks) - failed} of {len(checks)} cross-validation "
-             f"checks pass, the largest error {max(v['error'] for v in checks):.2g} "
-             f"({_ref('tab-crosscheck')})."]
     fv = res["full_vehicle_verdict"]
     text += ["", f"Beyond the paper, on a full car ([Full vehicle](#full_vehicle)): {fv['text']}."]
     limit = _bounds_sentence(res["topology"])
     text += ["", f"Topology ([Topology search](#topology)): {_topology_sentence(res['topology'])}"
-             f"{'; ' + limit if limit else ''}."]
+             f"{'; ' + limit[0].lower() + limit[1:] if limit else ''}."]
     text += ["", f"Beyond the linear model ([Where linearity ends](#nonlinear)): "
              f"{_nonlinear_sentence(res['nonlinear'])}."]
     if res["provenance"]["profile"] == "smoke":
-        text += ["", "**Smoke profile: a check of the report's machinery; its statistics mean "
-                 "nothing.**"]
-    return Section("findings", "Findings", "\n".join(text), break_before=False,
-                   tables=(_decomposition_table(dec),))
+        lead[:0] = ["**Smoke profile: a check of the report's machinery; its statistics mean "
+                    "nothing.**", ""]
+    return Section("findings", "Findings", "\n".join(lead), break_before=False,
+                   tables=(_decomposition_table(dec),), after="\n".join(text))
+
+
+def _trust_sentence(res):
+    """The engines' agreement, for the first screen."""
+    checks = [v for c in res["crosscheck"].values() for v in c.values() if "error" in v]
+    failed = sum(not v["pass"] for v in checks)
+    return (f"{'The engines agree' if not failed else 'The engines disagree'}: "
+            f"{len(checks) - failed} of {len(checks)} cross-validation checks (MuJoCo, the "
+            f"compiled engine and the python-control reference) pass, the largest error "
+            f"{max(v['error'] for v in checks):.2g} ({_ref('tab-crosscheck')}).")
 
 
 def _decomposition_table(dec):
@@ -927,6 +971,9 @@ def _claim_evidence(c):
     if "ours_band" in c:
         columns.append(("ours: 5-95 % band", {k: f"{_num(lo)} to {_num(hi)}"
                                              for k, (lo, hi) in c["ours_band"].items()}))
+    if "ours_ci95" in c:
+        columns.append(("ours: mean 95 % CI", {k: f"{_num(lo)} to {_num(hi)}"
+                                              for k, (lo, hi) in c["ours_ci95"].items()}))
     if isinstance(c["paper"], dict):
         columns.append(("paper", c["paper"]))
     else:
@@ -963,7 +1010,7 @@ def _sec_schematics(res, tables):
 
 
 def _sec_table1(res, tables):
-    return Section("table1", "Table 1: vehicle parameters", tables=(TableRef(
+    return Section("table1", "The paper's Table 1: vehicle parameters", tables=(TableRef(
         "table1", "The paper's Table 1 (passenger-car parameters), with the provenance of each "
         "value.", tables["table1"]),))
 
@@ -974,7 +1021,8 @@ def _sec_table2(res, tables):
     t2 = tables["table2"].rename(columns={"ours_mean": "ours (mean)",
                                           "ci95_low": "mean 95 % CI low",
                                           "ci95_high": "mean 95 % CI high",
-                                          "band_5": "ours 5 %", "band_95": "ours 95 %"})
+                                          "band_5": "ours 5 %", "band_95": "ours 95 %",
+                                          "stationary": "stationary statistic"})
     s0 = tables["s0_exact"][["quantity", "unit", "exact", "paper", "gap_rel", "z_at_duration",
                              "longest_plausible_run_s"]].copy()
     s0["gap_rel"] *= 100
@@ -986,16 +1034,20 @@ def _sec_table2(res, tables):
         "ours_pct": "ours (%)", "ci95_low": "mean 95 % CI low (%)",
         "ci95_high": "mean 95 % CI high (%)", "band_5": "ours 5 % (%)",
         "band_95": "ours 95 % (%)",
-        "paper_pct": "paper (%)", "within": "paper inside the band"})
+        "paper_pct": "paper (%)", "within": "paper inside the band",
+        "stationary": "stationary statistic"})
     ab = tables["ablations"].rename(columns={"J1": "J1 (m/s^2)", "change_pct": "change (%)"})
-    return Section("table2", "Table 2: paper beside our Monte Carlo values",
+    return Section("table2", "The paper's Table 2 beside our Monte Carlo values",
                    "S0 runs its passive damper, S1-S4 the PDD law with Table 2's parameters, all "
                    f"on the same road seeds (common random numbers), {runs} each, dt = "
                    f"{cfg['dt']:g} s.",
                    tables=(TableRef("table2", "The paper's Table 2 beside our values: mean "
                                     "with its 95 % confidence interval, 5-95 % band of single "
                                     f"runs ({runs}), and the verdict per cell (against the "
-                                    "band: could one run have printed the paper's number?).",
+                                    "band: could one run have printed the paper's number?). "
+                                    "A design whose slowest mode decays in more than a fifth "
+                                    "of a run is marked: its mean depends on the run length "
+                                    "([Exact linear reference](#linear)).",
                                     t2),
                            TableRef("s0_exact", "S0's row against the exact stationary RMS of "
                                     "its passive model (Lyapunov, no simulation).", s0),
@@ -1022,16 +1074,24 @@ def _sec_linear(res, tables):
                                            "settles": f"settles in a {_num(T)} s run",
                                            "network": "network T(s)"})
     return Section("linear", "Exact linear reference (fixed damper c = 1000 N s/m)",
-                   "A smallest modal damping ratio below 1e-3 means the Lyapunov RMS exists but "
-                   "no finite simulation approaches it. Whether a run of the Table 2 regression "
-                   f"({_num(T)} s) does is judged by its length against the slowest decay time "
-                   "1/|Re lambda|: it settles when it lasts five of them (the transient then "
-                   "decays by e^-5).",
+                   "The Lyapunov RMS exists for every stable design, but a finite run approaches "
+                   "it only when it is long against the slowest decay time 1/|Re lambda|. "
+                   f"Whether a run of the Table 2 regression ({_num(T)} s) does is judged by "
+                   "that rule: it settles when it lasts five of them (the transient then decays "
+                   "by e^-5); the Monte Carlo values of a design that does not settle are "
+                   "marked in Table 2, not read as stationary statistics.",
                    tables=(TableRef("linear", "Exact stationary RMS (Lyapunov) of S0-S4 with the "
                                     "controlled damper fixed at c = 1000 N s/m, and the least "
                                     "damped mode.", lin),))
 
 
+_VEHICLE_CHECKS = {  # isdref.crosscheck.check_vehicle
+    "freq_response": "MuJoCo linearization vs the linear reference, 0.1-30 Hz, every corner "
+                     "input to every output (max error / peak)",
+    "mujoco_vs_fast": "MuJoCo vs fast engine, passive (NRMSE)",
+    "mujoco_vs_fast_pdd": "MuJoCo vs fast engine, PDD (NRMSE)",
+    "spectral_vs_exact": "RMS by quadrature vs its closed form with the exact delay (rel. error)",
+    "sensors_vs_small_angle": "MuJoCo's sensors vs the small-angle outputs (measured)"}
 _CHECKS = {"freq_response": "MuJoCo linearization vs python-control, 0.1-30 Hz (max rel. error)",
            "mujoco_vs_exact": "MuJoCo vs exact response, passive (NRMSE)",
            "mujoco_vs_fast": "MuJoCo vs fast engine, passive (NRMSE)",
@@ -1126,6 +1186,10 @@ def _sec_controllers(res, tables):
     ctrl = tables["controllers"].copy()
     for k in ("frac_at_cmin", "frac_between", "frac_at_cmax"):
         ctrl[k] *= 100
+    # a passive damper has no range to sit in and nothing to switch: '-', not 100 % and 0
+    switching = ["frac_at_cmin", "frac_between", "frac_at_cmax", "switches_per_s"]
+    ctrl[switching] = ctrl[switching].astype(object)
+    ctrl.loc[ctrl["law"] == "passive", switching] = None
     ctrl = ctrl.rename(columns={"J1": "J1 (m/s^2)", "J2": "J2 (m)", "J3": "J3 (N)",
                                 "frac_at_cmin": "time at cmin (%)",
                                 "frac_between": "time between (%)",
@@ -1540,7 +1604,7 @@ def _sec_tradeoff(res, tables):
     at = []
     for c in tr["curves"]:
         j1 = tradeoff.least_j1(c, s0["J3"])
-        name = c["expression"] if c["kind"] == "exact" else "S4 + PDD"
+        name = _strut(c["expression"]) if c["kind"] == "exact" else "S4 + PDD"
         at.append(f"{name} {_num(j1)} m/s^2 ({_pct(j1, s0['J1']):+.1f} % vs S0)" if j1 is not None
                   else f"{name} none on its curve")
     return Section(
@@ -1572,7 +1636,7 @@ def _tradeoff_designs(tr):
             j1 = tradeoff.least_j1(c, d["J3"])
             if j1 is not None:
                 word = "below" if j1 < lo else "above" if j1 > hi else "inside"
-                reach.append(f"{c['expression']} reaches J1 {_num(j1)} m/s^2 (exact, "
+                reach.append(f"{_strut(c['expression'])} reaches J1 {_num(j1)} m/s^2 (exact, "
                              f"{_pct(j1, d['J1']):+.1f} %, {word} that interval)")
         if reach:
             out.append(f"{label} has J3 {_num(d['J3'])} N and J1 {_num(d['J1'])} m/s^2 (95 % "
@@ -1805,6 +1869,7 @@ def _markdown(sections, numbers, res):
                 lines += [f"- *The paper*: {f.paper}", f"- *Ours*: {f.ours}", ""]
         for t in s.tables:
             lines += [f"**{numbers['tab-' + t.name]}.** {t.caption}", "", _md_table(t.frame), ""]
+        lines += [s.after, ""] if s.after else []
         for d in s.details:
             lines += [f"### {d.summary}", "", d.body, ""]
             lines += [x for frame in d.tables for x in (_md_table(frame), "")]
@@ -1902,10 +1967,10 @@ class _Html:
                 "body": self.block("\n\n".join([d.body] + [_md_table(f) for f in d.tables]))}
 
     def section(self, s):
-        """A section's view, in the order body, figures, tables, details."""
+        """A section's view, in the order body, figures, tables, after, details."""
         return {"id": s.id, "title": s.title, "body": self.block(s.body),
                 "figures": [self.figure(f) for f in s.figures],
-                "tables": [self.table(t) for t in s.tables],
+                "tables": [self.table(t) for t in s.tables], "after": self.block(s.after),
                 "details": [self.detail(d) for d in s.details], "break_before": s.break_before}
 
 

@@ -222,6 +222,7 @@ def findings(rows, analysis):
                      {k: c1[k]["mean_pct"] for k in ("J1", "J2")}, {"J1": -23.1, "J2": -6.6},
                      c1_text).to_dict()
     c1_claim["ours_band"] = {k: c1[k]["band_pct"] for k in ("J1", "J2")}
+    c1_claim["ours_ci95"] = {k: c1[k]["ci95_pct"] for k in ("J1", "J2")}
     return [
         c1_claim,
         Claim("C2", {f"{a} > {b}": order[a] > order[b] for a, b in zip(names, names[1:])},

@@ -89,6 +89,28 @@ def test_canonical_form_ignores_order_and_grouping(tree, data):
     assert expr.canonical(shuffle(net)) == expr.canonical(net)
 
 
+@settings(max_examples=200, deadline=None)
+@given(tree=_trees())
+def test_readable_form_is_the_same_network_with_single_elements_first(tree):
+    net = expr.parse(_text(tree, {}))
+    text = expr.readable(net)
+    assert expr.canonical(expr.parse(text)) == expr.canonical(net)      # the same network
+
+    def elements_first(n):
+        if isinstance(n, Element):
+            return True
+        flags = [isinstance(p, Element) for p in n.parts]
+        return (flags == sorted(flags, reverse=True)
+                and not any(type(p) is type(n) for p in n.parts)       # groups merged
+                and all(elements_first(p) for p in n.parts))
+
+    assert elements_first(expr.parse(text)), text
+
+
+def test_readable_form_of_s3():
+    assert expr.readable(registry.lookup("S3").expression) == "k1 | c | (k3 + (k2 | b))"
+
+
 def test_registry_paper_entries_use_the_paper_tables():
     for name in ("S0", "S1", "S2", "S3", "S4"):
         lay = registry.get(name)

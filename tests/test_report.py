@@ -192,6 +192,11 @@ def test_the_first_screen_says_where_the_gain_comes_from(built, results):
     assert rows["S4 + PDD without its network"]["J1"] == removed["J1"]
     findings = _section((built / "report.md").read_text(), "Findings")
     assert "**Where the gain comes from** ([Table 1](#tab-decomposition))" in findings
+    # the first screen: the answer, the trust line and the gain, then the table itself, the
+    # rest of the findings after it
+    lead, rest = findings.split("**Table 1.**", 1)
+    assert "**Does the paper reproduce?" in lead and "**Can I trust it?** The engines" in lead
+    assert "Where it falls short" not in lead and "Where it falls short" in rest
     for r in rows.values():
         assert r["label"].replace("|", "\\|") in findings         # Markdown escapes the bars
     assert "best network + PDD" in rows                   # the smoke search ran its PDD stage
@@ -358,6 +363,9 @@ def test_report_in_headless_chromium(built):
         first = driver.execute_script(
             "return document.querySelector('#findings').getBoundingClientRect().top")
         assert first < 250                                 # the findings open the first screen
+        table = driver.execute_script(
+            "return document.querySelector('#tab-decomposition').getBoundingClientRect().top")
+        assert table < 900                                 # ... and show the decomposition
         ARTIFACTS.mkdir(exist_ok=True)
         shot = ARTIFACTS / "report-screenshot.png"
         driver.save_screenshot(str(shot))
@@ -453,19 +461,11 @@ def test_from_results_on_the_command_line(built, tmp_path, capsys):
 
 
 def test_the_prose_holds_no_python_reprs(built):
-    # issue 20: no '((', "{'" or '[(' from a Python value in the report; '((' is legitimate
-    # only inside a network expression such as S3's k1 | ((k2 | b) + k3)
+    # issue 20: no '((', "{'" or '[(' in the report: networks are printed with a group's
+    # single elements first (S3 as k1 | (k3 + (k2 | b))), never as a Python value
     md = (built / "report.md").read_text()
-    for bad in ("{'", "[(", "np.float64", "array(", "(0,)"):
-        assert bad not in md, bad
-    for m in re.finditer(r"\(\(", md):
-        a, b = m.start(), m.end()
-        while a > 0 and re.match(r"[a-z0-9_ \\|+()]", md[a - 1]):
-            a -= 1
-        while b < len(md) and re.match(r"[a-z0-9_ \\|+()]", md[b]):
-            b += 1
-        span = md[a:b]
-        assert "|" in span and re.search(r"[a-z]\d*", span), md[max(0, a - 60):b + 20]
+    for bad in ("((", "{'", "[(", "np.float64", "array(", "(0,)"):
+        assert bad not in md, (bad, md[max(0, md.find(bad) - 80):md.find(bad) + 40])
 
 
 def test_figures_are_written_at_200_dpi(built):

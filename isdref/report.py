@@ -999,6 +999,50 @@ def _sec_interpretations(res, tables):
                    + "\n".join(f"- **{k}**: {v}" for k, v in res["interpretations"].items()))
 
 
+def _sec_methods(res, tables):
+    """The equations, the road, the metrics and the statistics every number comes from,
+    with this run's settings."""
+    cfg = res["table2"]["analysis"]["config"]
+    road = cfg["road"]
+    gq = Road(grade=road["grade"], speed=road["speed"]).roughness
+    items = [
+        "**Quarter car (eq. 1).** ms z_s'' = -F_rest - u and mu z_u'' = F_rest + u - kt (z_u - "
+        "z_r), with the sprung and unsprung masses ms, mu and the tire stiffness kt of "
+        f"{_ref('tab-table1')}. F_rest is the force of the passive network k1 | T (S0: k1 "
+        "alone, T(s) of eq. 13 for S1-S4) and u = c v the controlled damper's force, v = "
+        "z_s' - z_u'. A network's inner nodes are solved exactly (element matrices, the "
+        "massless nodes condensed statically: isdref.realize), and every engine uses that "
+        "one realization.",
+        "**Road (eq. 14).** z_r' = -omega_c z_r + g w(t) with white noise w of unit "
+        f"intensity, omega_c = {_num(road['cutoff_coeff'])} u and g = "
+        f"{_num(road['gain_coeff'])} sqrt(Gq u) (2 pi n0 sqrt(Gq u), n0 = 0.1 1/m): grade "
+        f"{road['grade']} (Gq = {gq:.3g} m^3) at u = {_num(road['speed'])} m/s. Seed s draws "
+        "its road from numpy's default_rng(s); every structure and law on one seed sees the "
+        "same road (common random numbers).",
+        "**Damping laws.** PDD (eqs. 9-12) picks c in [cmin, cmax] that brings the strut's "
+        "power v (F_rest + c v) closest to zero, and (cmin + cmax) / 2 when the velocity is "
+        "within 1e-6 m/s of zero; the baseline laws are cited in the controller comparison.",
+        "**Metrics (eq. 22).** J1 = RMS of the body acceleration z_s'' (m/s^2), J2 = RMS of "
+        "the working space z_s - z_u (m), J3 = RMS of the dynamic tire load kt (z_u - z_r) "
+        "(N), each over a whole run sampled at every step; a run starts at rest on the road "
+        "(every spring unstretched), with no warm-up left out.",
+        f"**Time stepping.** Classical RK4 with dt = {_num(cfg['dt'])} s, the road linearly "
+        "interpolated inside a step, the law evaluated at every stage; MuJoCo steps the same "
+        "equations with its RK4 at the same dt and calls the same compiled law from its "
+        "control callback.",
+        "**Exact reference.** With the damper fixed, the stationary covariance P of the car "
+        "driven by eq. 14 solves A P + P A^T + B B^T = 0 (Lyapunov), and J_i = sqrt(C_i P "
+        "C_i^T): no simulation, no sampling error.",
+        f"**Statistics.** {_runs(cfg['seeds'], cfg['duration'])} in the Table 2 regression. A "
+        "mean is given with its 95 % confidence interval (Student's t over the seeds); a "
+        "change against S0 is taken seed by seed and its mean given with the interval of "
+        "those paired changes; a band is the 5-95 % range of single runs, what one run could "
+        "have printed. A design whose slowest mode decays in more than a fifth of a run is "
+        "marked: its mean is no stationary statistic.",
+    ]
+    return Section("methods", "Methods", "\n".join(f"- {x}" for x in items))
+
+
 def _sec_schematics(res, tables):
     return Section("schematics", "Quarter car and networks", figures=(FigureRef(
         "schematics", "The paper's Figures 1-2 (the quarter car and the structures S1-S4), "
@@ -1719,10 +1763,15 @@ def _sec_limitations(res, tables):
     unsettled = [n for n, r in lin.items() if 5.0 * r["slowest_decay_s"] > t2["duration"]]
     items = [
         "**Linear car, ideal elements.** Quarter, half and full cars are linear apart from the "
-        "damping law: an ideal inerter (no friction, backlash or parasitic damping), a linear "
-        "tyre that also pulls, no stroke limits, small angles on the vehicles. "
-        f"[Where linearity ends](#nonlinear) measures the damper's lag and the tyre's "
-        f"lift-off: {_nonlinear_sentence(res['nonlinear'])}.",
+        "damping law: an ideal inerter, a linear tyre that also pulls, no stroke limits, no "
+        "gravity (it only shifts the static equilibrium of a linear car), small angles on the "
+        "vehicles. [Where linearity ends](#nonlinear) measures the damper's lag, the tyre's "
+        "lift-off with gravity, bump stops, and the inerter's friction and parasitic damping "
+        f"on the quarter car: {_nonlinear_sentence(res['nonlinear'])}. Backlash is not "
+        "modelled, and the half and full cars refuse these effects.",
+        "**PDD reads the whole state.** The law needs the network's own force F_T (eqs. 9-12), "
+        "which isdref takes exactly from the model; a real strut would have to measure or "
+        "estimate it.",
         "**Ideal semi-active damper in the paper's comparison.** PDD and the baseline laws "
         "switch within one solver step unless a lag is given; the baseline laws run with S4's "
         "cmin and cmax, not tuned for themselves.",
@@ -1762,7 +1811,13 @@ def _sec_reproduce(res, tables):
              "--json",
              f".venv/bin/isdref topology --max-elements {top['max_elements']} --starts "
              f"{top['starts']} --stage {top['stage']} --json",
-             "```"]
+             "```",
+             "",
+             f"Built with isdref {prov['versions']['isdref']}. Every number shown is in "
+             "[results.json](results.json) (`isdref report --from results.json` re-renders "
+             "this page from it without computing) and every table in [tables/](tables/) as "
+             "CSV at full precision. The paper: doi:10.3390/wevj15010008 (the page links "
+             "nowhere outside its folder)."]
     dirty = (" This build had uncommitted changes: the commit alone does not reproduce it."
              if prov["git_dirty"] else "")
     return Section("reproduce", "Reproduce",
@@ -1772,7 +1827,8 @@ def _sec_reproduce(res, tables):
                    "\n\n" + "\n".join(lines))
 
 
-SECTIONS = (_sec_findings, _sec_verdicts, _sec_interpretations, _sec_schematics, _sec_table1,
+SECTIONS = (_sec_findings, _sec_verdicts, _sec_interpretations, _sec_methods, _sec_schematics,
+            _sec_table1,
             _sec_table2, _sec_linear, _sec_crosscheck, _sec_fig4, _sec_fig5, _sec_fig6,
             _sec_fig7, _sec_controllers, _sec_nonlinear, _sec_standard, _sec_vehicle, _sec_topology,
             _sec_tradeoff, _sec_design, _sec_limitations, _sec_reproduce, _sec_provenance)

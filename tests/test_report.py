@@ -220,6 +220,7 @@ def test_limitations_and_reproduce_sections(built, results):
     assert titles[-3:] == ["Assumptions and limitations", "Reproduce", "Provenance"]
     lim = _section(md, "Assumptions and limitations")
     assert "ideal inerter" in lim and "sqrt(Gq)" in lim and "95 % interval of a mean" in lim
+    assert "no gravity" in lim and "Backlash is not modelled" in lim and "F_T" in lim
     rep = _section(md, "Reproduce")
     t2 = results["provenance"]["settings"]["table2"]
     assert f"isdref table2 --seeds {t2['seeds']} --duration 10 --json" in rep
@@ -230,6 +231,26 @@ def test_limitations_and_reproduce_sections(built, results):
     parser = cli.make_parser()
     for argv in commands:
         parser.parse_args(argv)                    # an unknown flag would exit 2
+    # the links it gives lead to files this report wrote, and to the paper
+    links = re.findall(r"\]\(([^)#]+)\)", rep)
+    assert "results.json" in links and "doi:10.3390/wevj15010008" in rep
+    for target in links:
+        assert (built / target).exists(), target
+    assert f"isdref {results['provenance']['versions']['isdref']}" in rep
+
+
+def test_methods_state_this_runs_settings(built, results):
+    md = (built / "report.md").read_text()
+    titles = re.findall(r"^## (.*)$", md, flags=re.M)
+    assert titles.index("Methods") == titles.index("Interpretations chosen") + 1
+    methods = _section(md, "Methods")
+    cfg = results["table2"]["analysis"]["config"]
+    from isdref.road import GRADES
+    for fact in (f"dt = {cfg['dt']:g} s", f"{cfg['seeds']} seeds x {cfg['duration']:g} s",
+                 f"grade {cfg['road']['grade']} (Gq = {GRADES[cfg['road']['grade']]:.3g} m^3)",
+                 f"at u = {cfg['road']['speed']:g} m/s", "(eq. 1)", "(eq. 14)", "Lyapunov",
+                 "Student's t", "5-95 % range of single runs"):
+        assert fact in methods, fact
 
 
 def test_findings_follow_the_results(results):

@@ -112,7 +112,8 @@ def plot(fig, rows):
                     color="tab:purple", lw=2, marker="^", ms=4, label="seat, ISO 2631 W_k")
         ax.axhline(0, color="0.6", lw=0.8)
         ax.set_xlabel("speed u (m/s)")
-        ax.set_ylabel(f"improvement of S4-PDD over S0 in {label} (%)")
+        ax.set_title(label, fontsize=9)
+        ax.set_ylabel("improvement of S4-PDD over S0 (%)")
         ax.grid(alpha=0.3)
     axs[0].legend(fontsize=7)
     fig.suptitle("Full car (wang2024_full, correlated tracks, grade C): do the quarter-car "

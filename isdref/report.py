@@ -287,7 +287,15 @@ def build(profile="quick", stages=None):
                figures.verdict_c7(ctrl)]
     res["claims"] = claims
     stages.start("figures")
-    figs = _figures(d4, ds)
+    figs = {**_figures(d4, ds), **_study_figures(res)}
+    _record_time(res, stages)
+    return res, figs
+
+
+def _study_figures(res):
+    """The studies' figures (standard layouts, full vehicle, topology, trade-off, the best
+    networks' schematics), drawn from their results alone."""
+    figs = {}
     with figures.style():
         figs["standard_layouts"] = plt.figure(figsize=(10, 5), layout="constrained")
         standard.plot(figs["standard_layouts"], res["standard_layouts"])
@@ -300,8 +308,7 @@ def build(profile="quick", stages=None):
         tradeoff.plot(figs["tradeoff"], res["tradeoff"])
         figs["topology_best"] = plt.figure(layout="constrained")
         schematic.draw_quarter_cars(figs["topology_best"], topology.best_cars(res["topology"]))
-    _record_time(res, stages)
-    return res, figs
+    return figs
 
 
 def _topology(stage, scheduler, **settings):

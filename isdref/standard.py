@@ -95,15 +95,30 @@ def plot(fig, rows):
         for name in dict.fromkeys(r["layout"] for r in rows):
             if name == BASELINE:
                 continue
-            pts = sorted((r["k"], r["improvement_pct"]) for r in rows
-                         if r["layout"] == name and r["objective"] == objective)
-            k, imp = np.array(pts).T
+            mine = sorted((r for r in rows if r["layout"] == name
+                           and r["objective"] == objective), key=lambda r: r["k"])
+            k = np.array([r["k"] for r in mine])
+            imp = np.array([r["improvement_pct"] for r in mine])
             expr = next(r["expression"] for r in rows if r["layout"] == name)
-            ax.plot(k / 1e3, imp, marker="o", ms=3, label=f"{name}: {expr}")
+            line, = ax.plot(k / 1e3, imp, marker="o", ms=3, label=f"{name}: {expr}")
+            # an optimum the search did not converge on, or below k | c: not a result
+            bad = np.array([_suspect(r) for r in mine])
+            ax.plot(k[bad] / 1e3, imp[bad], "o", ms=8, mfc="none", mec=line.get_color(),
+                    ls="none", label=None)
+        if any(_suspect(r) for r in rows if r["objective"] == objective
+               and r["layout"] != BASELINE):
+            ax.plot([], [], "o", ms=8, mfc="none", mec="0.3", ls="none",
+                    label="not converged, or below k | c")
         ax.set_xlabel("static stiffness k (kN/m)")
         ax.set_ylabel(f"improvement of optimal {label} over k | c (%)")
         ax.axhline(0, color="0.6", lw=0.8)
         ax.grid(alpha=0.3)
     axs[0].legend(fontsize=7)
-    fig.suptitle("Standard layouts on the Smith & Wang quarter car (road velocity white noise, "
-                 "u = 25 m/s, kappa = 5e-7 m^3/cycle): exact H2 optima")
+    fig.suptitle("Standard layouts on the Smith & Wang quarter car: exact H2 optima\n(road "
+                 "velocity white noise, u = 25 m/s, kappa = 5e-7 m^3/cycle)")
+
+
+def _suspect(row):
+    """An optimum the search did not converge on, or one below k | c by more than round-off
+    (1e-3 %): a bound or a local optimum, not the layout's best."""
+    return not row["converged"] or row["improvement_pct"] < -1e-3

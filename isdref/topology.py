@@ -1332,11 +1332,17 @@ def plot(fig, res):
         best = [min((r["J1"] for r in ok if r["elements"] == n), default=np.nan)
                 for n in range(res["settings"]["max_elements"] + 1)]
         ax_size.plot(range(len(best)), best, "-", color=color, lw=1)
+        # the paper's structures by where they land: several that collapse onto one optimum
+        # (S1-S3 onto k1 | c) share one label instead of printing over each other
+        marks = {}
         for r in (r for r in rows if r["J1"] is not None):
             for name in filter(None, r["paper"].split(",")):
                 for ax, x in ((ax_front, r["J3"]), (ax_size, r["elements"])):
-                    ax.annotate(name, (x, r["J1"]), xytext=(4, 4), textcoords="offset points",
-                                fontsize=7, color=color)
+                    marks.setdefault((ax, float(f"{x:.4g}"), float(f"{r['J1']:.4g}")),
+                                     []).append(name.strip())
+        for (ax, x, y), names in marks.items():
+            ax.annotate(", ".join(dict.fromkeys(names)), (x, y), xytext=(4, 4),
+                        textcoords="offset points", fontsize=7, color=color)
     front = [r for r in res["networks"] if r["expression"] in res["front"]
              and r["stage"] == "linear"]
     ax_front.plot([r["J3"] for r in front], [r["J1"] for r in front], "*", ms=12,

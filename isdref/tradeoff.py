@@ -249,7 +249,15 @@ def plot(fig, result):
         pts = c["points"]
         style = dict(marker="o", ms=3) if c["kind"] == "exact" else dict(marker="s", ms=3,
                                                                           ls="--")
-        ax.plot([p["J3"] for p in pts], [p["J1"] for p in pts], label=c["label"], **style)
+        line, = ax.plot([p["J3"] for p in pts], [p["J1"] for p in pts], label=c["label"],
+                        **style)
+        loose = [p for p in pts if not p.get("converged", True)]     # Monte Carlo: no flag
+        if loose:
+            ax.plot([p["J3"] for p in loose], [p["J1"] for p in loose], "o", ms=8, mfc="none",
+                    mec=line.get_color(), ls="none")
+    if any(not p.get("converged", True) for c in result["curves"] for p in c["points"]):
+        ax.plot([], [], "o", ms=8, mfc="none", mec="0.3", ls="none",
+                label="not converged (the point as found)")
     s0 = result["s0"]
     ax.plot([s0["J3"]], [s0["J1"]], marker="*", ms=12, ls="none", color="k",
             label="S0 (the paper's passive strut, exact)")

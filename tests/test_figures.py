@@ -1,6 +1,8 @@
 """Figures fit to read: no overlapping labels, no empty bands, units on every axis, one
 palette, and one caption (the report's, below the figure)."""
+import copy
 import itertools
+import json
 
 import matplotlib
 
@@ -59,17 +61,47 @@ def _drawn_texts(fig):
     return out
 
 
-def test_no_two_drawn_labels_overlap(figs):
-    """Every pair of texts the report's figures draw, half a pixel of touching allowed
-    (planted: Fig. 5 drawn 1.5 inches tall puts its gain panel's tick labels on each
-    other)."""
+@pytest.fixture(scope="module")
+def smoke_results(smoke_report):
+    return json.loads((smoke_report / "results.json").read_text())
+
+
+def _assert_no_overlap(figs, least=20):
     for name, fig in figs.items():
         texts = _drawn_texts(fig)
-        assert len(texts) >= 20, name
+        assert len(texts) >= least, name
         for (ta, a), (tb, b) in itertools.combinations(texts, 2):
             shrunk = a.x0 < b.x1 - 0.5 and b.x0 < a.x1 - 0.5 and a.y0 < b.y1 - 0.5 \
                 and b.y0 < a.y1 - 0.5
             assert not shrunk, (name, ta, tb)
+
+
+def test_no_two_drawn_labels_overlap(figs):
+    """Every pair of texts the report's figures draw, half a pixel of touching allowed
+    (planted: Fig. 5 drawn 1.5 inches tall puts its gain panel's tick labels on each
+    other)."""
+    _assert_no_overlap(figs)
+
+
+def test_no_two_labels_overlap_in_the_studies_figures(smoke_results):
+    # standard layouts, full vehicle, topology and trade-off, drawn from a report's results
+    # (planted: the full car's long y labels ran into its title)
+    figs = report._study_figures(smoke_results)
+    figs.pop("topology_best")                       # schematics: tested with the others
+    _assert_no_overlap(figs)
+
+
+def test_structures_that_share_an_optimum_share_one_label(smoke_results):
+    # in the quick profile S1-S3 all collapse onto k1 | c: their names were printed over
+    # each other at the same point of the topology figure
+    res = copy.deepcopy(smoke_results)
+    rows = [r for r in res["topology"]["networks"] if r["stage"] == "linear" and r["paper"]]
+    twin = dict(rows[0], paper="S2,S3")
+    res["topology"]["networks"].append(twin)
+    fig = report._study_figures(res)["topology"]
+    _assert_no_overlap({"topology": fig})
+    labels = [t.get_text() for ax in fig.axes for t in ax.texts]
+    assert f"{rows[0]['paper']}, S2, S3" in labels
 
 
 def test_fig5_has_a_log_axis_the_ratio_with_its_interval_and_the_coherence(figs):
@@ -224,3 +256,26 @@ def test_eq23_has_one_definition():
     s = topology.Settings(reading="relative")
     lim = paper.eq23_limits("relative", topology.s0_exact(s.road))
     assert s.limits() == {"J2": lim["J2"], "J3": lim["J3"]}
+
+
+def _hollow_points(fig):
+    """(x, y) of every hollow marker drawn (the mark of a point that is not a result)."""
+    return {(float(x), float(y)) for ax in fig.axes for line in ax.get_lines()
+            if line.get_markerfacecolor() == "none"
+            for x, y in zip(line.get_xdata(), line.get_ydata())}
+
+
+def test_unconverged_optima_are_marked(smoke_results):
+    res = copy.deepcopy(smoke_results)
+    row = next(r for r in res["standard_layouts"] if r["layout"] != "conventional")
+    row["converged"] = False
+    point = next(p for c in res["tradeoff"]["curves"] if c["kind"] == "exact"
+                 for p in c["points"])
+    point["converged"] = False
+    figs = report._study_figures(res)
+    assert (row["k"] / 1e3, row["improvement_pct"]) in _hollow_points(figs["standard_layouts"])
+    # exactly the points the search did not converge on, and nothing else
+    loose = {(p["J3"], p["J1"]) for c in res["tradeoff"]["curves"] for p in c["points"]
+             if not p.get("converged", True)}
+    assert (point["J3"], point["J1"]) in loose
+    assert _hollow_points(figs["tradeoff"]) == loose

@@ -100,7 +100,9 @@ INTERPRETATIONS = {
     "time stepping": "RK4, dt = 1e-3 s; runs start at rest on the road's stationary initial "
                      "elevation",
     "linear S1-S4": "fixed damper c = 1000 N s/m in place of the PDD law",
-    "gravity": "left out; coordinates are deviations from static equilibrium",
+    "gravity": "left out of the linear car, whose coordinates are deviations from static "
+               "equilibrium; the lift-off and bump-stop studies add it, since a tyre leaves the "
+               "road only when its dynamic load exceeds its static one",
     "body-acceleration gain (Fig. 5)": "|Z_s''/Z_r'| in 1/s; for PDD the cross-spectral (H1) "
                                        "estimate from simulation",
     "J constraints": "the exact stages (design, topology) take eq. 23's bounds as printed "

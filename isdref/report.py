@@ -452,6 +452,14 @@ def _summary_c3(c, lin, duration):
 
 # --- tables (CSV: every number at full precision) -----------------------------------------
 
+_ELEMENT_UNITS = {"k": "N/m", "c": "N s/m", "b": "kg"}
+
+
+def _element_column(name):
+    """A table column of one element's value: 'k2 (N/m)' (elements are named by kind)."""
+    return f"{name} ({_ELEMENT_UNITS[name[0]]})"
+
+
 def _stationary_note(row, duration):
     """'yes' when a run of `duration` s settles (:func:`_settles`), else why its mean is no
     stationary statistic."""
@@ -498,7 +506,7 @@ def _tables(res):
             {"layout": r["layout"], "network": _strut(r["expression"]), "k (kN/m)": r["k"] / 1e3,
              "objective": r["objective"], "optimum": r["J"],
              "improvement over k | c (%)": r["improvement_pct"], "converged": r["converged"],
-             "values": ", ".join(f"{k} = {v:.4g}" for k, v in r["params"].items())}
+             **{_element_column(k): v for k, v in r["params"].items()}}
             for r in res["standard_layouts"]]),
         "design": pd.DataFrame([{"reading": r["reading"], "J1": r["J1"], "J2": r["J2"],
                                  "J3": r["J3"], "bound J1": r["limits"][0],
@@ -1501,8 +1509,8 @@ def _sec_standard(res, tables):
                            "the conventional strut k | c against static stiffness; left: ride "
                            "comfort J1, right: tire grip J3."),),
         tables=(TableRef("standard_layouts", "Every optimum: layout, stiffness, objective, "
-                         "optimal value, improvement over k | c and the optimal element "
-                         "values (N/m, N s/m, kg).", std),))
+                         "optimal value, improvement over k | c and each element's optimal "
+                         "value ('-': not in that layout; blank in the CSV).", std),))
 
 
 def _sec_vehicle(res, tables):
@@ -1845,8 +1853,37 @@ SECTIONS = (_sec_findings, _sec_verdicts, _sec_interpretations, _sec_methods, _s
 the tables. Add a section by adding its builder here."""
 
 
+APPENDIX_ROWS = 40
+"""A table of more rows than this is moved from its section to the appendix."""
+
+
 def _sections(res, tables):
-    return [build_section(res, tables) for build_section in SECTIONS]
+    return _with_appendix([build_section(res, tables) for build_section in SECTIONS], tables)
+
+
+def _with_appendix(sections, tables):
+    """The sections with every table longer than :data:`APPENDIX_ROWS` moved into a last
+    section, each leaving a line where it stood: its number, its size, its CSV."""
+    out, moved = [], []
+    for s in sections:
+        long = [t for t in s.tables if len(t.frame) > APPENDIX_ROWS]
+        if not long:
+            out.append(s)
+            continue
+        notes = " ".join(
+            f"{_ref('tab-' + t.name)} ({len(t.frame)} rows"
+            + (f", CSV: [tables/{t.name}.csv](tables/{t.name}.csv)" if t.name in tables else "")
+            + ") is in the [Appendix](#appendix)." for t in long)
+        out.append(dataclasses.replace(
+            s, tables=tuple(t for t in s.tables if len(t.frame) <= APPENDIX_ROWS),
+            after="\n\n".join(x for x in (s.after, notes) if x)))
+        moved += long
+    if moved:
+        out.append(Section("appendix", "Appendix: long tables",
+                           f"The tables of more than {APPENDIX_ROWS} rows, moved here from "
+                           "their sections; every table is also in tables/ as CSV at full "
+                           "precision.", tables=tuple(moved)))
+    return out
 
 
 # --- rendering ------------------------------------------------------------------------------

@@ -282,6 +282,40 @@ def test_every_cross_reference_is_numbered(built):
     assert len([k for k, _ in captions if k == "Figure"]) == len(FIGURES)
 
 
+def test_csv_tables_have_one_column_per_element(built, results):
+    import pandas as pd
+    std = pd.read_csv(built / "tables" / "standard_layouts.csv")
+    names = {k for r in results["standard_layouts"] for k in r["params"]}
+    units = {"k": "N/m", "c": "N s/m", "b": "kg"}
+    assert {f"{n} ({units[n[0]]})" for n in names} <= set(std.columns)
+    assert not any(std[c].astype(str).str.contains("=").any() for c in std.columns)
+    row = results["standard_layouts"][-1]
+    last = std.iloc[-1]
+    for n, v in row["params"].items():
+        assert last[f"{n} ({units[n[0]]})"] == v                 # full precision
+
+
+def test_long_tables_move_to_the_appendix_and_leave_a_link():
+    import pandas as pd
+    short = report.TableRef("short", "Five rows.", pd.DataFrame({"x": range(5)}))
+    long = report.TableRef("long", "Many rows.", pd.DataFrame({"x": range(report.APPENDIX_ROWS
+                                                                       + 1)}))
+    sections = report._with_appendix(
+        [report.Section("a", "A", "text", tables=(short, long), after="more"),
+         report.Section("b", "B", "text", tables=(short,))], {"long": long.frame})
+    assert [s.id for s in sections] == ["a", "b", "appendix"]
+    assert [t.name for t in sections[0].tables] == ["short"]
+    assert [t.name for t in sections[2].tables] == ["long"]
+    assert sections[0].after.startswith("more\n\n")
+    numbers = report._numbers(sections)
+    md = report._numbered(sections[0].after, numbers)
+    assert (f"[{numbers['tab-long']}](#tab-long) ({report.APPENDIX_ROWS + 1} rows, CSV: "
+            "[tables/long.csv](tables/long.csv)) is in the [Appendix](#appendix).") in md
+    # a table at the limit stays where it is
+    at = report.TableRef("at", "", pd.DataFrame({"x": range(report.APPENDIX_ROWS)}))
+    assert report._with_appendix([report.Section("c", "C", tables=(at,))], {})[0].tables == (at,)
+
+
 def test_sections_are_one_entry_each():
     # adding a section is one entry in report.SECTIONS; every section keeps an id
     titles = [f.__name__ for f in report.SECTIONS]
@@ -377,7 +411,8 @@ def test_report_in_headless_chromium(built):
         assert all(alt.strip() and (tag != "svg" or role == "img") and w > 300
                    for tag, alt, role, w in figs), figs
         toc = driver.execute_script(_TARGETS_JS, "nav.toc a")
-        assert len(toc) == len(report.SECTIONS) and all(ok for _, ok in toc), toc
+        sections = (built / "index.html").read_text().count("<section id=")
+        assert len(toc) == sections >= len(report.SECTIONS) and all(ok for _, ok in toc), toc
         badges = driver.execute_script(_TARGETS_JS, "a.badge")
         assert len(badges) >= 7 and all(ok for _, ok in badges), badges
         assert {h for h, _ in badges} >= {f"#claim-C{i}-evidence" for i in range(1, 8)}

@@ -14,7 +14,7 @@ from matplotlib.patches import Patch
 from matplotlib.ticker import AutoMinorLocator, MaxNLocator
 from scipy.signal import csd, welch
 
-from . import engine, linear, paper, quartercar
+from . import engine, linear, montecarlo, paper, quartercar
 from .claims import Claim
 from .controllers import LAWS
 from .road import Road
@@ -442,16 +442,22 @@ def controllers_data(seeds=8, duration=50.0, dt=1e-3, road=None):
     Returns
     -------
     list of dict
-        One row per law: J1-J3 and the damper statistics (jitter: switches per
-        second, RMS body jerk).
+        One row per law: J1-J3 (means over the seeds), J1's change against S0 on the
+        same roads with its paired 95 % interval (%: ``J1_vs_S0_pct``,
+        ``J1_vs_S0_ci95_low``, ``J1_vs_S0_ci95_high``) and the damper statistics
+        (jitter: switches per second, RMS body jerk).
     """
     rows = []
-    s0 = engine.summarize(engine.simulate("S0", None, "passive", range(seeds), duration, dt, road))
-    rows.append({"structure": "S0", "law": "passive", **{k: s0[k] for k in ("J1", "J2", "J3")},
-                 **s0["controller_stats"]})
-    for law in LAWS:
-        r = engine.summarize(engine.simulate("S4", None, law, range(seeds), duration, dt, road))
-        rows.append({"structure": "S4", "law": law, **{k: r[k] for k in ("J1", "J2", "J3")},
+    base = engine.simulate("S0", None, "passive", range(seeds), duration, dt, road)
+    runs = [("S0", "passive", base)] + [
+        ("S4", law, engine.simulate("S4", None, law, range(seeds), duration, dt, road))
+        for law in LAWS]
+    for structure, law, result in runs:
+        r = engine.summarize(result)
+        change, half = montecarlo.ci95(100 * (result.J[0][:, 0] / base.J[0][:, 0] - 1))
+        rows.append({"structure": structure, "law": law,
+                     **{k: r[k] for k in ("J1", "J2", "J3")}, "J1_vs_S0_pct": change,
+                     "J1_vs_S0_ci95_low": change - half, "J1_vs_S0_ci95_high": change + half,
                      **r["controller_stats"]})
     return rows
 

@@ -1252,6 +1252,9 @@ def _sec_controllers(res, tables):
     ctrl[switching] = ctrl[switching].astype(object)
     ctrl.loc[ctrl["law"] == "passive", switching] = None
     ctrl = ctrl.rename(columns={"J1": "J1 (m/s^2)", "J2": "J2 (m)", "J3": "J3 (N)",
+                                "J1_vs_S0_pct": "J1 vs S0 (%)",
+                                "J1_vs_S0_ci95_low": "95 % CI low (%)",
+                                "J1_vs_S0_ci95_high": "95 % CI high (%)",
                                 "frac_at_cmin": "time at cmin (%)",
                                 "frac_between": "time between (%)",
                                 "frac_at_cmax": "time at cmax (%)",
@@ -1262,8 +1265,10 @@ def _sec_controllers(res, tables):
                    "S4 with Table 2's parameters under each damping law (same cmin/cmax), and "
                    "the passive S0. Jitter: regime switches per second and RMS body jerk.",
                    tables=(TableRef("controllers", "Each damping law on S4 ("
-                                    f"{_runs(s['seeds'], s['duration'])}), and the passive S0.",
-                                    ctrl),))
+                                    f"{_runs(s['seeds'], s['duration'])}), and the passive S0: "
+                                    "means over the seeds, and J1's change against S0 on the "
+                                    "same roads with the 95 % confidence interval of its mean "
+                                    "(paired seed by seed).", ctrl),))
 
 
 def _nonlinear_tables(res):

@@ -1,6 +1,7 @@
 """Damping laws (eq. 12 and the baselines)."""
 import math
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -152,3 +153,23 @@ def test_unknown_controller_options_are_one_line_everywhere():
         engine.simulate("S4", duration=0.5, vtol=1e-3)
     with pytest.raises(IsdrefError, match="unknown controller option 'stops'"):
         vehiclesim.setup("wang2024_half", "pdd", stops=(0.1, 1e5))
+
+
+def test_the_controller_comparison_gives_paired_intervals_against_s0():
+    # J1's change vs S0 is paired on common roads: its mean is the mean of per-seed ratios,
+    # and its interval is Student's t over those (checked against scipy here)
+    from scipy import stats
+    from isdref import engine, figures
+    rows = {(r["structure"], r["law"]): r for r in figures.controllers_data(seeds=3,
+                                                                            duration=2.0)}
+    s0 = engine.simulate("S0", None, "passive", range(3), 2.0).J[0][:, 0]
+    sky = engine.simulate("S4", None, "skyhook", range(3), 2.0).J[0][:, 0]
+    d = 100 * (sky / s0 - 1)
+    half = stats.t.ppf(0.975, 2) * d.std(ddof=1) / np.sqrt(3)
+    r = rows[("S4", "skyhook")]
+    assert r["J1_vs_S0_pct"] == pytest.approx(d.mean(), rel=1e-12)
+    assert r["J1_vs_S0_ci95_low"] == pytest.approx(d.mean() - half, rel=1e-12)
+    assert r["J1_vs_S0_ci95_high"] == pytest.approx(d.mean() + half, rel=1e-12)
+    assert r["J1"] == pytest.approx(sky.mean(), rel=1e-12)
+    p = rows[("S0", "passive")]
+    assert p["J1_vs_S0_pct"] == 0 and p["J1_vs_S0_ci95_low"] == p["J1_vs_S0_ci95_high"] == 0

@@ -89,22 +89,27 @@ def table(rows, k):
 
 
 def plot(fig, rows):
-    """Improvement over the conventional strut vs static stiffness, J1 and J3 panels."""
+    """Improvement over the conventional strut vs static stiffness, J1 and J3 panels; each
+    layout in its own colour and marker, so that no curve hides another."""
+    from .figures import OTHERS
     axs = fig.subplots(1, 2, sharex=True)
+    layouts = [n for n in dict.fromkeys(r["layout"] for r in rows) if n != BASELINE]
+    # later layouts drawn smaller on top: where two optima coincide both stay visible
+    looks = {n: (OTHERS[i % len(OTHERS)], "osD^vP"[i % 6], 3 + 1.2 * (len(layouts) - 1 - i))
+             for i, n in enumerate(layouts)}
     for ax, objective, label in zip(axs, ("J1", "J3"), ("ride comfort J1", "tire grip J3")):
-        for name in dict.fromkeys(r["layout"] for r in rows):
-            if name == BASELINE:
-                continue
+        for name in layouts:
             mine = sorted((r for r in rows if r["layout"] == name
                            and r["objective"] == objective), key=lambda r: r["k"])
             k = np.array([r["k"] for r in mine])
             imp = np.array([r["improvement_pct"] for r in mine])
             expr = next(r["expression"] for r in rows if r["layout"] == name)
-            line, = ax.plot(k / 1e3, imp, marker="o", ms=3, label=f"{name}: {expr}")
+            color, marker, size = looks[name]
+            ax.plot(k / 1e3, imp, marker=marker, ms=size, color=color, label=f"{name}: {expr}")
             # an optimum the search did not converge on, or below k | c: not a result
             bad = np.array([_suspect(r) for r in mine])
-            ax.plot(k[bad] / 1e3, imp[bad], "o", ms=8, mfc="none", mec=line.get_color(),
-                    ls="none", label=None)
+            ax.plot(k[bad] / 1e3, imp[bad], "o", ms=9, mfc="none", mec=color, ls="none",
+                    label=None)
         if any(_suspect(r) for r in rows if r["objective"] == objective
                and r["layout"] != BASELINE):
             ax.plot([], [], "o", ms=8, mfc="none", mec="0.3", ls="none",

@@ -66,6 +66,21 @@ def smoke_results(smoke_report):
     return json.loads((smoke_report / "results.json").read_text())
 
 
+@pytest.fixture
+def study_figures():
+    """report._study_figures, its figures closed after the test (pyplot keeps them open)."""
+    import matplotlib.pyplot as plt
+    made = []
+
+    def draw(res):
+        figs = report._study_figures(res)
+        made.extend(figs.values())
+        return figs
+    yield draw
+    for fig in made:
+        plt.close(fig)
+
+
 def _assert_no_overlap(figs, least=20):
     for name, fig in figs.items():
         texts = _drawn_texts(fig)
@@ -83,22 +98,22 @@ def test_no_two_drawn_labels_overlap(figs):
     _assert_no_overlap(figs)
 
 
-def test_no_two_labels_overlap_in_the_studies_figures(smoke_results):
+def test_no_two_labels_overlap_in_the_studies_figures(smoke_results, study_figures):
     # standard layouts, full vehicle, topology and trade-off, drawn from a report's results
     # (planted: the full car's long y labels ran into its title)
-    figs = report._study_figures(smoke_results)
+    figs = study_figures(smoke_results)
     figs.pop("topology_best")                       # schematics: tested with the others
     _assert_no_overlap(figs)
 
 
-def test_structures_that_share_an_optimum_share_one_label(smoke_results):
+def test_structures_that_share_an_optimum_share_one_label(smoke_results, study_figures):
     # in the quick profile S1-S3 all collapse onto k1 | c: their names were printed over
     # each other at the same point of the topology figure
     res = copy.deepcopy(smoke_results)
     rows = [r for r in res["topology"]["networks"] if r["stage"] == "linear" and r["paper"]]
     twin = dict(rows[0], paper="S2,S3")
     res["topology"]["networks"].append(twin)
-    fig = report._study_figures(res)["topology"]
+    fig = study_figures(res)["topology"]
     _assert_no_overlap({"topology": fig})
     labels = [t.get_text() for ax in fig.axes for t in ax.texts]
     assert f"{rows[0]['paper']}, S2, S3" in labels
@@ -265,17 +280,30 @@ def _hollow_points(fig):
             for x, y in zip(line.get_xdata(), line.get_ydata())}
 
 
-def test_unconverged_optima_are_marked(smoke_results):
+def test_unconverged_optima_are_marked(smoke_results, study_figures):
     res = copy.deepcopy(smoke_results)
     row = next(r for r in res["standard_layouts"] if r["layout"] != "conventional")
     row["converged"] = False
     point = next(p for c in res["tradeoff"]["curves"] if c["kind"] == "exact"
                  for p in c["points"])
     point["converged"] = False
-    figs = report._study_figures(res)
+    figs = study_figures(res)
     assert (row["k"] / 1e3, row["improvement_pct"]) in _hollow_points(figs["standard_layouts"])
     # exactly the points the search did not converge on, and nothing else
     loose = {(p["J3"], p["J1"]) for c in res["tradeoff"]["curves"] for p in c["points"]
              if not p.get("converged", True)}
     assert (point["J3"], point["J1"]) in loose
     assert _hollow_points(figs["tradeoff"]) == loose
+
+
+def test_every_standard_layout_has_its_own_colour_and_marker(smoke_results, study_figures):
+    # two layouts that share an optimum (series and damper-series-kb from 40 kN/m) were
+    # drawn in one colour, one curve hidden under the other
+    fig = study_figures(smoke_results)["standard_layouts"]
+    for ax in fig.axes:
+        curves = [line for line in ax.get_lines() if not line.get_label().startswith("_")
+                  and line.get_markerfacecolor() != "none"]
+        looks = {(mcolors.to_hex(line.get_color()), line.get_marker()) for line in curves}
+        sizes = [line.get_markersize() for line in curves]
+        assert len(curves) >= 4 and len(looks) == len(curves)
+        assert sizes == sorted(sizes, reverse=True)        # later ones drawn inside earlier

@@ -124,6 +124,6 @@ def plot(fig, rows):
 
 
 def _suspect(row):
-    """An optimum the search did not converge on, or one below k | c by more than round-off
-    (1e-3 %): a bound or a local optimum, not the layout's best."""
-    return not row["converged"] or row["improvement_pct"] < -1e-3
+    """An optimum the search did not converge on, one below k | c by more than round-off
+    (1e-3 %: a bound or a local optimum, not the layout's best), or no number at all."""
+    return not row["converged"] or not (row["improvement_pct"] >= -1e-3)

@@ -307,3 +307,11 @@ def test_every_standard_layout_has_its_own_colour_and_marker(smoke_results, stud
         sizes = [line.get_markersize() for line in curves]
         assert len(curves) >= 4 and len(looks) == len(curves)
         assert sizes == sorted(sizes, reverse=True)        # later ones drawn inside earlier
+
+
+def test_a_meaningless_optimum_is_marked_too():
+    from isdref import standard
+    row = {"converged": True, "improvement_pct": float("nan")}
+    assert standard._suspect(row)
+    assert not standard._suspect(dict(row, improvement_pct=-1e-9))     # round-off
+    assert standard._suspect(dict(row, improvement_pct=-0.5))

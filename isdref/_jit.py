@@ -28,9 +28,10 @@ import numba
 from numba.core import config
 
 # every module whose functions numba compiles (tests/test_jit.py checks the list is whole)
-# (quartercar and linear hold plain numpy functions that _exact compiles)
+# (quartercar and linear hold plain numpy functions that _exact compiles; vehicle the rows'
+# numbers, which compiled code folds to constants)
 JITTED = ("_exact", "controllers", "engine", "kernelgen", "linear", "mjengine", "quartercar",
-          "realize", "road", "vehiclesim")
+          "realize", "road", "vehicle", "vehiclesim")
 _PACKAGE = Path(__file__).resolve().parent
 
 

@@ -335,7 +335,7 @@ def simulate(layout: str | Layout, values: dict | None = None, law: str | None =
     ('pdd', (2, 3))
     """
     from . import mjengine
-    lay = quartercar.resolve(_checked_layout(layout))
+    lay = registry.lookup(_checked_layout(layout))
     law = law or lay.law
     road = _checked_road(road, measured=True)
     seeds = _checked_seeds(seeds)

@@ -189,10 +189,27 @@ def _multibody(name):
                       f"{', '.join(vehicle.names())} or a TOML file")
 
 
+def _quarter(args):
+    """The quarter car of ``isdref vehicle quarter`` as a car of one corner: --vehicle (a
+    quarter car; default: the layout's), the layout or --network (default S0), --set."""
+    from . import quartercar
+    if _multibody(args.vehicle) is not None:
+        raise IsdrefError(f"vehicle {args.vehicle} is a {_multibody(args.vehicle).kind} car, "
+                          "not a quarter car")
+    if args.structure is not None and args.network is not None:
+        raise IsdrefError("name a layout (e.g. S4) or give --network EXPR, not both")
+    expr = next((e for e in (args.network, args.structure) if e is not None), "S0")
+    car = quartercar.build(registry.lookup(expr, args.controlled), _parse_set(args.set),
+                           args.vehicle)
+    return quartercar.as_vehicle(car.layout, car.params, car.vehicle)
+
+
 def _car(args, kind=None):
-    """The half or full car of a command: --vehicle (default: the paper's of `kind`), its
-    struts replaced by --network and re-valued by --set."""
+    """The car of a command: --vehicle (default: the paper's of `kind`), its struts
+    replaced by --network and re-valued by --set."""
     from . import vehicle
+    if kind == "quarter":
+        return _quarter(args)
     name = args.vehicle if args.vehicle is not None else _DEFAULT_CAR[kind]
     v = _multibody(name)
     if v is None:
@@ -522,7 +539,8 @@ def _vehicle_bump(model, law, road, args, options):
 
 
 def _print_vehicle(out):
-    tracks = "" if out["road"]["kind"] in ("profile", "bump") else f"{out['tracks']} tracks, "
+    tracks = "" if out["road"]["kind"] in ("profile", "bump") or out["kind"] != "full" \
+        else f"{out['tracks']} tracks, "
     print(f"{out['vehicle']} ({out['kind']} car), {out['controller']} at every corner "
           f"({out['engine']} engine); {tracks}{_road_line(out['road'])}; "
           + ("1 run" if out["input"] != "random" else f"{len(out['seeds'])} seed(s)")
@@ -530,7 +548,7 @@ def _print_vehicle(out):
     p = out["parameters"]
     print("  body: " + ", ".join(f"{k} {p[k]:g}" for k in ("ms", "Ix", "Iy", "a", "b",
                                                          "track_front", "track_rear") if k in p)
-          + " (kg, kg m^2, m)")
+          + (" (kg)" if out["kind"] == "quarter" else " (kg, kg m^2, m)"))
     for name, expr in out["struts"].items():
         corner = p["corners"][name]
         vals = ", ".join(f"{k} {x:g}" for k, x in corner.items()
@@ -935,18 +953,21 @@ def make_parser():
     q.add_argument("--seed", type=_seed, default=0, help="phase seed (0)")
     q.add_argument("--out", required=True, help="the CSV file to write (must not exist)")
     q.set_defaults(func=_cmd_road_make)
-    p = sub.add_parser("vehicle", help="a half or full car with a strut and a law at every "
-                       "corner: both engines, ISO 2631 comfort, the linear reference")
-    p.add_argument("kind", choices=("half", "full"))
-    _add_layout_args(p, required=False, vehicle_help="the car: a registered half or full car "
-                     "(isdref/data/multibody.toml) or a TOML file of the same form (default: "
-                     "wang2024_half, wang2024_full)", layout_help="a registered layout for "
-                     "every corner (default: the car's own struts)")
+    p = sub.add_parser("vehicle", help="a quarter, half or full car with a strut and a law "
+                       "at every corner: both engines, ISO 2631 comfort, the linear reference")
+    p.add_argument("kind", choices=("quarter", "half", "full"),
+                   help="a car of one, two or four corners")
+    _add_layout_args(p, required=False, vehicle_help="the car: for a quarter car a registered "
+                     f"quarter car ({', '.join(registry.vehicles())}; default: the layout's), "
+                     "otherwise a registered half or full car (isdref/data/multibody.toml) or a "
+                     "TOML file of the same form (default: wang2024_half, wang2024_full)",
+                     layout_help="a registered layout for every corner (default: S0 on a "
+                     "quarter car, the car's own struts otherwise)")
     _add_road_args(p)
     p.add_argument("--tracks", choices=("correlated", "independent", "identical"),
                    default="correlated",
                    help="how the left and right wheel tracks relate (correlated: Ammon-type "
-                        "coherence; ignored for a half car)")
+                        "coherence; a quarter or half car has one track)")
     p.add_argument("--controller", choices=controllers.LAWS,
                    help="damping law at every corner (default: pdd when every strut's layout "
                         "has it, passive otherwise)")

@@ -31,9 +31,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._jit import njit
-from . import controllers, guards, kernelgen, quartercar
+from . import controllers, guards, kernelgen, quartercar, registry
 from .controllers import ALPHA, C_FIXED, CMAX, CMIN, F_MAX, V_TOL
-from .quartercar import BODY_ACC, F_REST, TIRE_LOAD, TRAVEL, V, VS, VU
+from .vehicle import BODY_ACC, F_REST, N_ROWS, TIRE_LOAD, TRAVEL, V, VS, VU
 from .errors import IsdrefError, NumericalError
 from .road import Road, RoadStream
 
@@ -52,7 +52,7 @@ class Packed:
 
     The realization x' = A x + b_r z_r + b_u u of eq. 1 (u = c v, the controlled
     damper's force) and the measurement rows m = C x + d_r z_r + d_u u of
-    :data:`isdref.quartercar.MEASURES` (body acceleration, working space, tire load,
+    :data:`isdref.vehicle.MEASURES` (body acceleration, working space, tire load,
     v, vs, vu, f_rest).
 
     Attributes
@@ -90,7 +90,7 @@ def pack(cars):
     NPOS, n = max(npos), max(npos) + max(nvel)
     P = len(cars)
     A, br, bu = np.zeros((P, n, n)), np.zeros((P, n)), np.zeros((P, n))
-    nr = quartercar.N_ROWS
+    nr = N_ROWS
     Cm, dr, du, t = np.zeros((P, nr, n)), np.zeros((P, nr)), np.zeros((P, nr)), np.zeros((P, n))
     for i, car in enumerate(cars):
         idx = np.r_[np.arange(npos[i]), NPOS + np.arange(nvel[i])]
@@ -409,7 +409,7 @@ def simulate(structure, param_sets=None, law="pdd", seeds=(0,), duration=100.0, 
     seeds = [int(s) for s in seeds]
     if not seeds:
         raise IsdrefError("at least one seed is needed")
-    layout = quartercar.resolve(structure)
+    layout = registry.lookup(structure)
     cars = [quartercar.build(layout, ps, vehicle) for ps in param_sets]
     ctrls = [controllers.for_car(law, car, **options) for car in cars]
     warnings = check_step(cars, ctrls, dt, stops)

@@ -347,7 +347,7 @@ def vehicle_layout(nonzero, n, nc, tracks):
         ``('B', j, col)``, ``('Cm', i, row, j)``, ``('Dm', i, row, col)``, ``('shift', i)``
         or ``('cp', i, slot)``; and the structure (``n``, ``nc``, ``tracks``).
     """
-    from .quartercar import BODY_ACC, F_REST, TRAVEL, V, VS, VU
+    from .vehicle import BODY_ACC, F_REST, TRAVEL, V, VS, VU
     keys = [("A",) + tuple(map(int, jm)) for jm in np.argwhere(nonzero["A"])]
     keys += [("B",) + tuple(map(int, jc)) for jc in np.argwhere(nonzero["B"])]
     for i in range(nc):
@@ -368,7 +368,7 @@ def _vehicle_rhs(pattern):
     """_rhs's body: the corner laws of isdref.vehiclesim.corner_commands and the
     right-hand side of its loop, straight-line over the nonzero coefficients, every sum
     in that loop's order (so that the results are the same, bit for bit)."""
-    from .quartercar import BODY_ACC, F_REST, TRAVEL, V, VS, VU
+    from .vehicle import BODY_ACC, F_REST, TRAVEL, V, VS, VU
     n, nc = pattern["n"], pattern["nc"]
     at = {k: i for i, k in enumerate(pattern["keys"])}
 

@@ -40,7 +40,8 @@ from scipy.linalg import expm, schur, solve_sylvester
 from . import guards
 from .errors import IsdrefError, NumericalError
 from .networks import describe
-from .quartercar import OUTPUTS, build
+from .quartercar import build
+from .vehicle import OUTPUTS
 from .road import Road
 
 STATIONARY_DAMPING = 1e-3     # below this smallest modal damping ratio: not meaningfully stationary

@@ -42,7 +42,7 @@ from numba.extending import intrinsic
 from ._jit import cfunc, njit
 from . import controllers, engine, mjcf
 from .controllers import N_SLOTS
-from .quartercar import N_ROWS
+from .vehicle import N_ROWS
 from .errors import IsdrefError, NumericalError
 
 SENSORS = ("body_acc", "travel", "tire_load")

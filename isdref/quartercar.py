@@ -11,44 +11,26 @@ static equilibrium.
     ms z_s'' = -F_rest - u,    mu z_u'' = F_rest + u - kt (z_u - z_r)          # eq. 1
 
 F_rest is the force of everything in the strut but the controlled damper (the
-K x + F_T of eq. 12: springs, the network T(s), dampers inside it). The one
-realization (:mod:`isdref.realize`) of these equations feeds the linear reference,
-the fast engine and the MJCF generator.
+K x + F_T of eq. 12: springs, the network T(s), dampers inside it). The quarter car is
+the car of :mod:`isdref.vehicle` with one corner and one body coordinate
+(:func:`as_vehicle`): one mechanism (:func:`isdref.vehicle.mechanism`) for one, two or
+four corners, and one realization (:mod:`isdref.realize`) of it feeds the linear
+reference, the fast engine and the MJCF generator. This module adds what is the quarter
+car's own: its registry defaults and parameter check, and its measurement rows.
 """
 from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from enum import IntEnum
 
 import numpy as np
 
-from . import networks, realize, registry
+from . import realize, registry
 from .errors import IsdrefError
+from .vehicle import (BODY_ACC, F_REST, G, N_ROWS, TIRE_LOAD, TRAVEL, V, VS, VU, Corner,
+                      Vehicle, mechanism)
 
 VEHICLE_PARAMS = registry.VEHICLE_PARAMS
-G = 9.80665                  # m/s^2, standard gravity (the static tyre load of lift-off)
-OUTPUTS = ("body_acc", "travel", "tire_load")
-OUTPUT_UNITS = {"body_acc": "m/s^2", "travel": "m", "tire_load": "N"}
-
-
-class Row(IntEnum):
-    """Rows of :meth:`QuarterCar.measure` (and of every corner's measurement rows): the
-    three outputs of J1-J3 and what the damping laws read. Compiled code uses the
-    module-level integers below, which numba folds to constants."""
-
-    BODY_ACC = 0        # z_s'' (m/s^2)
-    TRAVEL = 1          # z_s - z_u (m)
-    TIRE_LOAD = 2       # kt (z_u - z_r) (N)
-    V = 3               # z_s' - z_u' (m/s)
-    VS = 4              # z_s' (m/s)
-    VU = 5              # z_u' (m/s)
-    F_REST = 6          # force of the strut without the controlled damper (N)
-
-
-MEASURES = tuple(r.name.lower() for r in Row)
-N_ROWS = len(Row)
-BODY_ACC, TRAVEL, TIRE_LOAD, V, VS, VU, F_REST = (int(r) for r in Row)
 
 
 def check_params(layout, values, vehicle=None):
@@ -150,7 +132,7 @@ class QuarterCar:
         return self.layout.passive_part(self.params)
 
     def measure(self):
-        """Rows of :data:`MEASURES` over the state and the inputs [z_r, u].
+        """Rows of :data:`isdref.vehicle.MEASURES` over the state and the inputs [z_r, u].
 
         Returns
         -------
@@ -202,7 +184,7 @@ class QuarterCar:
 # them inside its compiled design objective): one definition for every path.
 
 def measure_rows(acc0, acc_u0, pos, vel, kt, ms):
-    """Rows of :data:`MEASURES` over the state and the inputs [z_r, u] (eq. 1).
+    """Rows of :data:`isdref.vehicle.MEASURES` over the state and the inputs [z_r, u] (eq. 1).
 
     Parameters
     ----------
@@ -252,19 +234,22 @@ def closed_loop(A, B, Cm, Dm, c):
     Cy = Cm[out] + c * np.outer(Dm[out, 1], v)
     return A_c, B[:, :1].copy(), Cy, Dm[out, :1].copy()
 
-def mechanism(edges, n_nodes, p):
-    """The quarter car's mechanism: masses ms, mu, the tire, road and damper inputs."""
-    return realize.Mechanism(
-        Mg=np.diag([p["ms"], p["mu"]]), Kg=np.diag([0.0, p["kt"]]), attach=np.eye(2),
-        edges=edges, n_nodes=n_nodes, Br=np.array([[0.0], [p["kt"]]]),
-        Bu=np.array([[-1.0], [1.0]]), names=("zs", "zu"), extra_springs=(("kt", p["kt"]),),
-        translating=(1.0, 1.0))
+def as_vehicle(layout, params, name):
+    """The quarter car as a car of one corner (:class:`isdref.vehicle.Vehicle`, kind
+    'quarter'): its body the sprung mass ms, its corner the wheel (mu, kt) and the strut.
 
-
-def resolve(layout, controlled=None):
-    """A registry name, a network expression or a Layout, as a Layout
-    (:func:`isdref.registry.lookup`)."""
-    return registry.lookup(layout, controlled)
+    Parameters
+    ----------
+    layout : registry.Layout
+    params : dict
+        Checked values (:func:`check_params`).
+    name : str
+        The quarter car of the defaults (a registry name).
+    """
+    strut = {k: params[k] for k in layout.params}
+    corner = Corner("Q", 0.0, 0.0, params["mu"], params["kt"], layout, strut, 0, False)
+    return Vehicle(name, "quarter", params["ms"], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, (0.0, 0.0),
+                   (corner,))
 
 
 def build(layout, values=None, vehicle=None):
@@ -292,9 +277,8 @@ def build(layout, values=None, vehicle=None):
     >>> car.real.coords
     {'dynamic': 1, 'first_order': 0, 'static': 0, 'free': 1}
     """
-    layout = resolve(layout)
+    layout = registry.lookup(layout)
     vehicle = vehicle or layout.vehicle
     p = check_params(layout, values or {}, vehicle)
-    edges, n_nodes = networks.node_graph(layout.passive_part(p))
-    real = realize.realize(mechanism(edges, n_nodes, p))
-    return QuarterCar(layout, p, edges, n_nodes, mechanism(edges, n_nodes, p), real, vehicle)
+    mech, edges = mechanism(as_vehicle(layout, p, vehicle))      # one corner, one body
+    return QuarterCar(layout, p, edges, mech.n_nodes, mech, realize.realize(mech), vehicle)

@@ -1,8 +1,10 @@
-"""Half and full cars with an ISD strut at every corner: description, realization, roads,
-and the linear reference with the wheelbase delay treated exactly.
+"""The car with one, two or four corners -- quarter, half and full cars with an ISD strut
+at every corner: description, the one mechanism, realization, roads, and the linear
+reference with the wheelbase delay treated exactly.
 
 A vehicle (``isdref/data/multibody.toml``) is a rigid body -- heave z and pitch theta
-(half car, pitch plane), plus roll phi (full car) -- on wheels at its corners, each
+(half car, pitch plane), plus roll phi (full car); the sprung mass z_s alone for a
+quarter car (:func:`isdref.quartercar.as_vehicle`) -- on wheels at its corners, each
 with an unsprung mass, a tire spring and a strut: any network expression
 (:mod:`isdref.expr`) between the body point above the wheel and the wheel, its
 controlled damper driven by a law as on the quarter car. Small-angle kinematics, ISO
@@ -34,6 +36,7 @@ import functools
 import math
 import tomllib
 from dataclasses import dataclass, field
+from enum import IntEnum
 from importlib import resources
 from pathlib import Path
 
@@ -41,10 +44,33 @@ import numpy as np
 
 from . import networks, realize, registry
 from .errors import IsdrefError
-from .quartercar import N_ROWS, OUTPUTS, Row
 
-CORNERS = {"half": ("F", "R"), "full": ("FL", "FR", "RL", "RR")}
-COORDS = {"half": ("z", "theta"), "full": ("z", "theta", "phi")}
+G = 9.80665                  # m/s^2, standard gravity (the static tyre load of lift-off)
+OUTPUTS = ("body_acc", "travel", "tire_load")
+OUTPUT_UNITS = {"body_acc": "m/s^2", "travel": "m", "tire_load": "N"}
+
+
+class Row(IntEnum):
+    """Rows of :meth:`isdref.quartercar.QuarterCar.measure` (and of every corner's measurement rows): the
+    three outputs of J1-J3 and what the damping laws read. Compiled code uses the
+    module-level integers below, which numba folds to constants."""
+
+    BODY_ACC = 0        # z_s'' (m/s^2)
+    TRAVEL = 1          # z_s - z_u (m)
+    TIRE_LOAD = 2       # kt (z_u - z_r) (N)
+    V = 3               # z_s' - z_u' (m/s)
+    VS = 4              # z_s' (m/s)
+    VU = 5              # z_u' (m/s)
+    F_REST = 6          # force of the strut without the controlled damper (N)
+
+
+MEASURES = tuple(r.name.lower() for r in Row)
+N_ROWS = len(Row)
+BODY_ACC, TRAVEL, TIRE_LOAD, V, VS, VU, F_REST = (int(r) for r in Row)
+
+
+CORNERS = {"quarter": ("Q",), "half": ("F", "R"), "full": ("FL", "FR", "RL", "RR")}
+COORDS = {"quarter": ("zs",), "half": ("z", "theta"), "full": ("z", "theta", "phi")}
 TRACKS = ("identical", "independent", "correlated")
 OMEGA_P = 2.516            # rad: Omega_c = OMEGA_P / track in the coherence (module docstring)
 _AXLE = {"F": "front", "R": "rear", "FL": "front", "FR": "front", "RL": "rear", "RR": "rear"}
@@ -130,6 +156,11 @@ class Vehicle:
         return 0.5 * (self.track_front + self.track_rear)
 
     @property
+    def n_tracks(self):
+        """Wheel tracks under the car: two for a full car, one otherwise."""
+        return 2 if self.kind == "full" else 1
+
+    @property
     def coords(self):
         """Body coordinates: z (m), theta (rad) and, for a full car, phi (rad)."""
         return COORDS[self.kind]
@@ -190,7 +221,7 @@ class Vehicle:
         """Every value the car uses: body constants and, per corner, the wheel's and the
         strut's (SI units), as a dict for outputs."""
         body = {k: getattr(self, k) for k in _BODY_PARAMS[self.kind]}
-        return {**body, "a": self.a, "b": self.b,
+        return {**body, **({"a": self.a, "b": self.b} if self.kind != "quarter" else {}),
                 **({"track_front": self.track_front, "track_rear": self.track_rear}
                    if self.kind == "full" else {}),
                 "corners": {c.name: {"mu": c.mu, "kt": c.kt, "strut": c.layout.expression,
@@ -198,7 +229,7 @@ class Vehicle:
                             for c in self.corners}}
 
 
-_BODY_PARAMS = {"half": ("ms", "Iy"), "full": ("ms", "Ix", "Iy")}
+_BODY_PARAMS = {"quarter": ("ms",), "half": ("ms", "Iy"), "full": ("ms", "Ix", "Iy")}
 _WHEEL_PARAMS = ("mu", "kt")
 
 
@@ -396,11 +427,10 @@ class VehicleModel:
 
     def body_row(self, x, y):
         """A body point's vertical displacement as a row over the body coordinates."""
-        row = [1.0, -x] + ([y] if self.vehicle.kind == "full" else [])
-        return np.array(row)
+        return body_row(self.vehicle.kind, x, y)
 
     def corner_rows(self):
-        """Per corner, the rows of isdref.quartercar.MEASURES over [state; z_r; u].
+        """Per corner, the rows of isdref.vehicle.MEASURES over [state; z_r; u].
 
         Returns
         -------
@@ -480,6 +510,62 @@ class VehicleModel:
                          for c in self.vehicle.corners])
 
 
+def body_row(kind, x, y):
+    """The vertical displacement of the body point (x, y) (m from the centre of gravity)
+    over the body coordinates of a `kind` car: z_i = z - x theta + y phi (module
+    docstring); a quarter car's body is its sprung mass alone."""
+    return np.array([1.0, -x, y][:len(COORDS[kind])])
+
+
+def _names(v):
+    """Suffixes of each corner's names: none on a one-corner car (the quarter car's own
+    names: zs, zu, kt, its elements), the corner's name otherwise."""
+    return [""] if len(v.corners) == 1 else [f"_{c.name}" for c in v.corners]
+
+
+def mechanism(vehicle):
+    """The mechanism of a car with any number of corners (eq. 1 at every corner, coupled
+    through the body's mass matrix diag(ms, Iy, Ix)): masses, tires, the road input under
+    each corner and each controlled damper's force, every strut's network placed between
+    its body point and its wheel.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+
+    Returns
+    -------
+    mech : realize.Mechanism
+    edges : list of networks.Edge
+        Every corner's strut without its controlled damper; a corner's element names
+        end in ``_<corner>`` on a car of more than one corner.
+    """
+    v = vehicle
+    nb, nc = len(v.coords), len(v.corners)
+    ng = nb + nc
+    Mg = np.diag([v.ms, v.Iy, v.Ix][:nb] + [c.mu for c in v.corners])
+    Kg = np.zeros((ng, ng))
+    attach = np.zeros((2 * nc, ng))
+    Br, Bu = np.zeros((ng, nc)), np.zeros((ng, nc))
+    edges, n_nodes = [], 2 * nc
+    for i, (c, sfx) in enumerate(zip(v.corners, _names(v))):
+        row = body_row(v.kind, c.x, c.y)
+        attach[i, :nb] = row
+        attach[nc + i, nb + i] = 1.0
+        Kg[nb + i, nb + i] = c.kt
+        Br[nb + i, i] = c.kt
+        Bu[:nb, i], Bu[nb + i, i] = -row, 1.0
+        new, n_nodes = networks.node_graph(c.layout.passive_part(c.values), i, nc + i, n_nodes)
+        edges += [networks.Edge(networks.Element(e.element.kind, e.element.value,
+                                                 e.element.name + sfx), e.i, e.j)
+                  for e in new]
+    names = v.coords + tuple(f"zu{sfx}" for sfx in _names(v))
+    mech = realize.Mechanism(Mg, Kg, attach, edges, n_nodes, Br, Bu, names,
+                             tuple((f"kt{sfx}", c.kt) for c, sfx in zip(v.corners, _names(v))),
+                             tuple([1.0] + [0.0] * (nb - 1) + [1.0] * nc))
+    return mech, edges
+
+
 def build(vehicle):
     """Realize a vehicle (see the module docstring).
 
@@ -492,29 +578,7 @@ def build(vehicle):
     VehicleModel
     """
     v = load(vehicle) if isinstance(vehicle, str) else vehicle
-    nb, nc = len(v.coords), len(v.corners)
-    ng = nb + nc
-    inertia = [v.ms, v.Iy] + ([v.Ix] if v.kind == "full" else [])
-    Mg = np.diag(inertia + [c.mu for c in v.corners])
-    Kg = np.zeros((ng, ng))
-    attach = np.zeros((2 * nc, ng))
-    Br, Bu = np.zeros((ng, nc)), np.zeros((ng, nc))
-    edges, n_nodes = [], 2 * nc
-    for i, c in enumerate(v.corners):
-        row = np.array([1.0, -c.x] + ([c.y] if v.kind == "full" else []))
-        attach[i, :nb] = row
-        attach[nc + i, nb + i] = 1.0
-        Kg[nb + i, nb + i] = c.kt
-        Br[nb + i, i] = c.kt
-        Bu[:nb, i], Bu[nb + i, i] = -row, 1.0
-        new, n_nodes = networks.node_graph(c.layout.passive_part(c.values), i, nc + i, n_nodes)
-        edges += [networks.Edge(networks.Element(e.element.kind, e.element.value,
-                                                 f"{e.element.name}_{c.name}"), e.i, e.j)
-                  for e in new]
-    names = v.coords + tuple(f"zu_{c.name}" for c in v.corners)
-    mech = realize.Mechanism(Mg, Kg, attach, edges, n_nodes, Br, Bu, names,
-                             tuple((f"kt_{c.name}", c.kt) for c in v.corners),
-                             tuple([1.0] + [0.0] * (nb - 1) + [1.0] * nc))
+    mech, edges = mechanism(v)
     return VehicleModel(v, mech, realize.realize(mech), edges)
 
 
@@ -616,7 +680,7 @@ MAX_DELAY_SAMPLES = 10_000_000       # road samples before t = 0 (80 MB a track)
 
 def delay_samples(vehicle, speed, dt):
     """The rear wheels' delay tau = (a + b) / u in steps (a float) and the number of
-    samples a path needs before t = 0.
+    samples a path needs before t = 0 (none for a car without rear wheels).
 
     Raises
     ------
@@ -630,4 +694,6 @@ def delay_samples(vehicle, speed, dt):
         raise IsdrefError(f"at {speed:g} m/s the rear wheels see the road {tau:.3g} s after the "
                           f"front ones: {steps:.3g} steps of {dt:g} s before the run, more than "
                           f"{MAX_DELAY_SAMPLES:.0e}; raise the speed or the step")
+    if not any(c.rear for c in vehicle.corners):
+        return steps, 0                       # no rear wheel (a quarter car): no delay
     return steps, int(math.ceil(steps)) + 1

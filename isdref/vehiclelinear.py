@@ -57,11 +57,12 @@ QUAD_EPSREL = 1e-8           # relative tolerance of rms_spectral's quadrature
 def check_road(road):
     """A vehicle needs the filtered road of eq. 14 (module docstring)."""
     if road.omega_c <= 0:
-        raise IsdrefError("the half and full cars take the filtered road of eq. 14 only: with "
+        raise IsdrefError("a car of the vehicle path takes the filtered road of eq. 14 only "
+                          "(the quarter car's own linear reference and engines take both): "
+                          "with "
                           "road-velocity white noise the elevation is a "
                           "random walk, and their exact reference, which sums the front and "
-                          "the delayed rear wheels' responses, needs a stationary road state; "
-                          "the quarter car takes both roads")
+                          "the delayed rear wheels' responses, needs a stationary road state")
 
 
 def weighted_outputs(model):
@@ -90,7 +91,7 @@ def _coherence_matrix(model, road, tracks, f):
     """Gamma between the corners' tracks at frequencies f: (len(f), nc, nc)."""
     v = model.vehicle
     t = np.array([c.track for c in v.corners])
-    if v.kind == "half" or tracks == "identical":
+    if v.n_tracks == 1 or tracks == "identical":
         gam = np.ones_like(f)
     elif tracks == "independent":
         gam = np.zeros_like(f)
@@ -151,24 +152,31 @@ def rms_spectral(model, c, road, tracks="correlated"):
     grid = np.geomspace(1e-3, f_hi, 400)
     scale = np.trapezoid(np.array([density(f) for f in grid]), grid, axis=0)
     scale = np.where(scale > 0, scale, 1.0)
-    for _ in range(8):
-        smooth, B = parts(f_hi)
-        if np.all(np.abs(B) / omega <= QUAD_EPSREL * scale):
-            break
-        f_hi *= 2.0
-    else:
-        raise NumericalError("the front-rear part of the RMS integral does not decay: no "
-                             "stationary RMS by quadrature")
+    if rear.any():                           # without rear wheels B = 0: no tail
+        f_hi = _tail_start(parts, f_hi, omega, scale)
     pts = sorted({p * k for p in peaks for k in (0.7, 1.0, 1.4)} | {0.3, 3.0, 30.0})
     pts = [p for p in pts if 0.0 < p < f_hi]
     lo = quad_vec(lambda f: density(f) / scale, 0.0, f_hi, epsrel=QUAD_EPSREL, epsabs=0.0,
                   points=pts, limit=2000)[0]
     hi = quad_vec(lambda f: parts(f)[0] / scale, f_hi, np.inf, epsrel=QUAD_EPSREL,
                   epsabs=0.0, limit=2000)[0]
-    tail = np.real(-B * np.exp(1j * omega * f_hi) / (1j * omega))
+    tail = np.real(-parts(f_hi)[1] * np.exp(1j * omega * f_hi) / (1j * omega)) \
+        if rear.any() else 0.0
     total = (lo + hi) * scale + tail
     return dict(zip(names + [w for w, _, _ in weighted],
                     np.sqrt(np.maximum(total, 0.0)).tolist()))
+
+
+def _tail_start(parts, f_hi, omega, scale):
+    """Where the front-rear part's integration-by-parts tail is within the quadrature's
+    tolerance of every output (:func:`rms_spectral`): f_hi doubled until
+    |B(f_hi)| / (2 pi tau) <= QUAD_EPSREL scale."""
+    for _ in range(8):
+        if np.all(np.abs(parts(f_hi)[1]) / omega <= QUAD_EPSREL * scale):
+            return f_hi
+        f_hi *= 2.0
+    raise NumericalError("the front-rear part of the RMS integral does not decay: no "
+                         "stationary RMS by quadrature")
 
 
 def stationary_closed(model, c, road=None, tracks="correlated"):
@@ -225,7 +233,7 @@ def _road_states(model, road, tracks):
     """(A, B, C) of the tracks' road: states driven by unit white noise, C giving the
     elevation of each track (rows: left or only, right)."""
     g, w0 = road.gain, road.omega_c
-    if model.vehicle.kind == "half" or tracks == "identical":
+    if model.vehicle.n_tracks == 1 or tracks == "identical":
         return np.array([[-w0]]), np.array([[g]]), np.array([[1.0], [1.0]])
     if tracks == "independent":
         return -w0 * np.eye(2), g * np.eye(2), np.eye(2)

@@ -41,6 +41,9 @@ from .errors import IsdrefError
 from .mjcf import PINION_RADIUS, TIMESTEP, _fmt
 
 BODY_HEIGHT = 0.6           # m, drawing only (gravity off)
+BODY_JOINTS = {"quarter": ("heave",), "half": ("heave", "pitch"),
+               "full": ("heave", "pitch", "roll")}     # the body coordinates' joints
+_JOINT_AXES = (("slide", "0 0 1"), ("hinge", "0 1 0"), ("hinge", "1 0 0"))
 
 
 @dataclass(frozen=True)
@@ -70,7 +73,10 @@ class VehicleLayout:
 
 
 def _corner_of(element_name, corners):
-    """The corner an element belongs to (its name ends in _<corner>)."""
+    """The corner an element belongs to (its name ends in _<corner> on a car of more than
+    one corner)."""
+    if len(corners) == 1:
+        return 0
     suffix = element_name.rsplit("_", 1)[-1]
     return [c.name for c in corners].index(suffix)
 
@@ -94,8 +100,7 @@ def layout(vehicle, dt=TIMESTEP):
     if v.kind == "full" and v.Ix > 2.0 * v.Iy:
         raise IsdrefError(f"vehicle {v.name}: the MJCF body needs Ix <= 2 Iy (its yaw inertia "
                           f"is Iy), got Ix {v.Ix:g}, Iy {v.Iy:g}")
-    base_joints = ["heave", "pitch"] + (["roll"] if v.kind == "full" else []) + \
-        [f"zu_{c.name}" for c in v.corners]
+    base_joints = list(BODY_JOINTS[v.kind]) + [f"zu_{c.name}" for c in v.corners]
     ng = len(base_joints)
     translation = np.array(model.mech.translating)
     jm = mjcf.joint_map(model.mech, model.real, model.edges, np.eye(ng), base_joints,
@@ -235,13 +240,13 @@ def _bodies(root, vlay):
     ET.SubElement(world, "geom", name="road", type="plane", size="4 3 .1", pos="0 0 -0.35",
                   material="grid", contype="0", conaffinity="0")
     body = ET.SubElement(world, "body", name="body", pos=f"0 0 {BODY_HEIGHT}")
-    ET.SubElement(body, "joint", name="heave", type="slide", axis="0 0 1")
-    ET.SubElement(body, "joint", name="pitch", type="hinge", axis="0 1 0")
-    if v.kind == "full":
-        ET.SubElement(body, "joint", name="roll", type="hinge", axis="1 0 0")
-    Ix = v.Ix if v.kind == "full" else v.Iy
+    for name, (kind, axis) in zip(BODY_JOINTS[v.kind], _JOINT_AXES):
+        ET.SubElement(body, "joint", name=name, type=kind, axis=axis)
+    # a quarter car's body only slides: its rotational inertia (1 kg m^2) is never used
+    Iy = v.Iy if v.kind != "quarter" else 1.0
+    Ix = v.Ix if v.kind == "full" else Iy
     ET.SubElement(body, "inertial", pos="0 0 0", mass=_fmt(v.ms),
-                  diaginertia=f"{_fmt(Ix)} {_fmt(v.Iy)} {_fmt(v.Iy)}")
+                  diaginertia=f"{_fmt(Ix)} {_fmt(Iy)} {_fmt(Iy)}")
     half_width = 0.5 * max(v.track_front, v.track_rear, 0.6)
     ET.SubElement(body, "geom", name="shell", type="box",
                   size=f"{_fmt(0.5 * (v.a + v.b) + 0.4)} {_fmt(half_width)} 0.15",

@@ -41,7 +41,7 @@ from numba import carray, types
 from ._jit import cfunc, njit
 from . import controllers, guards, iso2631, kernelgen, mjengine, vehiclelinear, vehiclemjcf
 from .controllers import ALPHA, C_FIXED, CMAX, CMIN, N_SLOTS, V_TOL
-from .quartercar import BODY_ACC, F_REST, N_ROWS, TRAVEL, V, VS, VU
+from .vehicle import BODY_ACC, F_REST, N_ROWS, TRAVEL, V, VS, VU
 from .errors import IsdrefError, NumericalError
 from .roadprofile import MeasuredRoad
 from .vehicle import TRACKS, VehicleModel, build, bump, delay_samples, track_paths
@@ -154,7 +154,7 @@ def road_paths(model, rd, n_steps, dt, seed, tracks="correlated", kind="random",
         Samples at t = (k - pre) dt.
     """
     v = model.vehicle
-    n_tracks = 2 if v.kind == "full" else 1
+    n_tracks = v.n_tracks
     if isinstance(rd, MeasuredRoad):
         _, pre = delay_samples(v, rd.speed, dt)
         names = rd.profile.tracks
@@ -621,9 +621,8 @@ def sensor_rows(model_mj, vehicle):
                 model_mj.sensor(f"travel_{c.name}").adr[0],
                 model_mj.sensor(f"tire_load_{c.name}").adr[0]]
     ang = model_mj.sensor("angular_acc").adr[0]
-    idx += [model_mj.sensor("heave_acc").adr[0] + 2, ang + 1]
-    if vehicle.kind == "full":
-        idx.append(ang)
+    idx.append(model_mj.sensor("heave_acc").adr[0] + 2)
+    idx += [ang + 1, ang][:len(vehicle.coords) - 1]                # pitch, roll
     idx.append(model_mj.sensor("seat_acc").adr[0] + 2)
     return idx
 

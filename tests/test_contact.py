@@ -6,7 +6,7 @@ against eq. 1 with the stop force."""
 import numpy as np
 import pytest
 
-from isdref import engine, mjengine, quartercar
+from isdref import engine, mjengine, quartercar, vehicle
 from isdref.errors import IsdrefError
 from isdref.road import Road
 from test_cli import run
@@ -54,7 +54,7 @@ def test_a_falling_car_falls_at_g():
     com = acc[1:-1] - mu / (ms + mu) * travel_dd             # (ms z_s'' + mu z_u'') / (ms + mu)
     inside = flying[1:-1] & flying[:-2] & flying[2:]
     # the second difference of the recorded travel is O(dt^2): measured 2.7e-5
-    assert inside.sum() > 100 and np.max(np.abs(com[inside] / -quartercar.G - 1)) < 1e-4
+    assert inside.sum() > 100 and np.max(np.abs(com[inside] / -vehicle.G - 1)) < 1e-4
 
 
 def test_a_batch_of_lifting_cars_is_each_car_alone():

@@ -22,6 +22,12 @@ def test_every_compiled_module_is_in_the_digest():
     # plain functions of other modules compiled where they are used: njit(...)(module.f)
     compiled |= {m for p in PACKAGE.glob("*.py")
                  for m in re.findall(r"\bnjit\([^)]*\)\((\w+)\.", p.read_text())}
+    # modules whose constants compiled code folds: `from .m import NAME` in a compiled
+    # module (e.g. the measurement rows of isdref.vehicle)
+    compiled |= {m for p in PACKAGE.glob("*.py") if p.stem in compiled
+                 for m, names in re.findall(r"^from \.(\w+) import \(?([^)\n]*)", p.read_text(),
+                                            re.M)
+                 if re.search(r"\b[A-Z][A-Z0-9_]+\b", names)}
     assert compiled == set(_jit.JITTED)
     assert not [p.name for p in PACKAGE.glob("*.py")
                 if re.search(r"^\s*@numba\.njit", p.read_text(), re.M)]   # all through _jit

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from isdref import networks as N
-from isdref import quartercar, registry
+from isdref import quartercar, registry, vehicle
 from isdref.errors import IsdrefError, NumericalError
 
 # smith_wang2004 (vehicles.toml): ms 250 kg, mu 35 kg, kt 150 kN/m
@@ -72,7 +72,7 @@ def test_check_params_overrides_vehicle_and_damping_range():
     ("k2 | k3 | c", {"c": 1e3}, "no value for k2, k3 in 'k2 | k3 | c'; give them with values"),
 ])
 def test_check_params_refusals_name_the_parameter(text, values, message):
-    layout = quartercar.resolve(text)
+    layout = registry.lookup(text)
     with pytest.raises(IsdrefError) as err:
         quartercar.check_params(layout, values)
     assert str(err.value) == message
@@ -95,15 +95,15 @@ def test_check_params_checks_a_layouts_own_defaults():
 
 def test_resolve_names_expressions_and_layouts():
     s4 = registry.get("S4")
-    assert quartercar.resolve("S4") is s4 and quartercar.resolve(s4) is s4
-    lay = quartercar.resolve("(b + c) | k")                  # an expression opening with '('
+    assert registry.lookup("S4") is s4 and registry.lookup(s4) is s4
+    lay = registry.lookup("(b + c) | k")                  # an expression opening with '('
     assert lay.name == "custom" and lay.defaults == registry.get("series").defaults
-    assert quartercar.resolve("k2").expression == "k2"       # a single element, no operator
-    assert quartercar.resolve("k | c | c2", "c2").controlled == "c2"
-    assert quartercar.resolve("k | c | c2").controlled == "c"
+    assert registry.lookup("k2").expression == "k2"       # a single element, no operator
+    assert registry.lookup("k | c | c2", "c2").controlled == "c2"
+    assert registry.lookup("k | c | c2").controlled == "c"
     for name in ("S9", "X1"):                                # neither a name nor a network
         with pytest.raises(IsdrefError, match=f"unknown layout '{name}'; choose one of S0"):
-            quartercar.resolve(name)
+            registry.lookup(name)
 
 
 def test_build_takes_values_and_vehicle():
@@ -218,14 +218,14 @@ def test_complex_step_through_perturbed_measure_and_dynamics():
 
 
 def test_rows_and_slots_are_named_not_counted():
-    # measurement rows and controller slots by name (quartercar.Row, controllers.Slot);
+    # measurement rows and controller slots by name (vehicle.Row, controllers.Slot);
     # compiled contexts sliced by the offsets their headers name, never by hand-counted sums
     import re
     from pathlib import Path
 
     from isdref import controllers
-    assert quartercar.MEASURES == ("body_acc", "travel", "tire_load", "v", "vs", "vu", "f_rest")
-    assert [int(r) for r in quartercar.Row] == list(range(quartercar.N_ROWS))
+    assert vehicle.MEASURES == ("body_acc", "travel", "tire_load", "v", "vs", "vu", "f_rest")
+    assert [int(r) for r in vehicle.Row] == list(range(vehicle.N_ROWS))
     ctrl = controllers.Controller("pdd", 500.0, 8000.0, 1000.0, 1e-6, 9.4)
     assert ctrl.as_array()[controllers.Slot.CMAX] == 8000.0
     assert ctrl.as_array()[controllers.Slot.ALPHA] == 9.4

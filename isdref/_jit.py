@@ -29,10 +29,13 @@ from numba.core import config
 
 # every module whose functions numba compiles (tests/test_jit.py checks the list is whole)
 # (quartercar and linear hold plain numpy functions that _exact compiles; vehicle the rows'
-# numbers, which compiled code folds to constants)
-JITTED = ("_exact", "controllers", "engine", "kernelgen", "linear", "mjengine", "quartercar",
-          "realize", "road", "vehicle", "vehiclesim")
+# numbers and this module the fast-math flags, which compiled code folds in)
+JITTED = ("_exact", "_jit", "controllers", "engine", "kernelgen", "linear", "mjengine",
+          "quartercar", "realize", "road", "vehicle", "vehiclesim")
 _PACKAGE = Path(__file__).resolve().parent
+# fast-math without nnan/ninf (blow-ups stay visible) and without reassoc/contract: the
+# arithmetic follows the source order, so kernels specialized per law agree bit for bit
+FASTMATH = {"nsz", "arcp"}
 
 
 @functools.cache

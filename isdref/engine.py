@@ -30,16 +30,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._jit import njit
+from ._jit import FASTMATH, njit
 from . import controllers, guards, kernelgen, quartercar, registry
 from .controllers import ALPHA, C_FIXED, CMAX, CMIN, F_MAX, V_TOL
 from .vehicle import BODY_ACC, F_REST, N_ROWS, TIRE_LOAD, TRAVEL, V, VS, VU
 from .errors import IsdrefError, NumericalError
 from .road import Road, RoadStream
 
-# fast-math without nnan/ninf (blow-ups stay visible) and without reassoc/contract: the
-# arithmetic follows the source order, so kernels specialized per law agree bit for bit
-_FAST = {"nsz", "arcp"}
 THREADS = max(1, min(int(os.environ.get("NUMBA_NUM_THREADS", os.cpu_count() or 1)), 8))
 _POOLS = {}            # process id -> its thread pool (a forked child makes its own)
 BLOW_UP = 1e3          # |state| above this (m, m/s) counts as a blown-up run
@@ -102,7 +99,7 @@ def pack(cars):
     return Packed(A, br, bu, Cm, dr, du, t, NPOS, np.array([car.params["ms"] for car in cars]))
 
 
-@njit(cache=True, inline="always", fastmath=_FAST)
+@njit(cache=True, inline="always", fastmath=FASTMATH)
 def _row(C, p, i, x, n):
     s = 0.0
     for j in range(n):
@@ -110,7 +107,7 @@ def _row(C, p, i, x, n):
     return s
 
 
-@njit(cache=True, inline="always", fastmath=_FAST)
+@njit(cache=True, inline="always", fastmath=FASTMATH)
 def _damping(p, Cm, dr, du, n, x, zr, c_last, law, cp, lagged, w_lift, s_stop, k_stop):
     """Measurements of the suspension and the law's damping command (N s/m).
 
@@ -152,7 +149,7 @@ def _damping(p, Cm, dr, du, n, x, zr, c_last, law, cp, lagged, w_lift, s_stop, k
     return c, v, acc0
 
 
-@njit(cache=True, fastmath=_FAST)
+@njit(cache=True, fastmath=FASTMATH)
 def damping_command(Cm, dr, du, x, zr, c_last, law, cp, lagged, w_lift, s_stop, k_stop):
     """The damping command for one state `x` of parameter set 0.
 
@@ -163,14 +160,14 @@ def damping_command(Cm, dr, du, x, zr, c_last, law, cp, lagged, w_lift, s_stop, 
                     k_stop)[0]
 
 
-@njit(cache=True, inline="always", fastmath=_FAST)
+@njit(cache=True, inline="always", fastmath=FASTMATH)
 def stop_force(trav, s_stop, k_stop):
     """The bump stops' force (N, in the sense of the damper's u: resisting the travel):
     a spring k_stop acting beyond the stroke, abs(travel) <= s_stop (m), zero within it."""
     return k_stop * (trav - min(max(trav, -s_stop), s_stop))
 
 
-@njit(cache=True, inline="always", fastmath=_FAST)
+@njit(cache=True, inline="always", fastmath=FASTMATH)
 def _sample(m, has_prev, dt, acc, trav, tire, c, cmin, cmax, ctol, w_lift, s_stop):
     """One output sample added to a run's streamed metrics (a pure function, so that the
     kernel keeps them in registers).

@@ -117,7 +117,6 @@ def _source(key, pattern, law, lag=False, limit=False, liftoff=False, stops=Fals
     `lag`, the realized coefficient is state x_n; with `limit`, the force saturates; with
     `liftoff`, the tyre's dynamic load stops at its static load (it never pulls); with
     `stops`, bump stops act beyond the stroke as part of the passive strut."""
-    from .engine import _FAST
     n_strut = pattern["n"]
     n = n_strut + bool(lag)
     xs = [f"x{i}" for i in range(n)]
@@ -192,7 +191,8 @@ def _source(key, pattern, law, lag=False, limit=False, liftoff=False, stops=Fals
     update = "\n".join(f"            x{i} += g * (a{i} + 2.0 * b{i} + 2.0 * e{i} + f{i})"
                        for i in range(n))
     text = _TEMPLATE.format(
-        key=key, law=int(law), fast="{" + ", ".join(repr(f) for f in sorted(_FAST)) + "}", values=", ".join(f"v[{k}, r]" for k in range(pattern["rows"])), xargs=xargs,
+        key=key, law=int(law), fast="{" + ", ".join(repr(f) for f in sorted(_jit.FASTMATH)) + "}",
+        values=", ".join(f"v[{k}, r]" for k in range(pattern["rows"])), xargs=xargs,
         rhs="\n".join(lines),
         load="\n".join(f"        x{i} = X[{i}, r]" for i in range(n_strut)),
         store="\n".join(f"        X[{i}, r] = x{i}" for i in range(n_strut)),

@@ -662,3 +662,11 @@ def rms_standard_error(car, c, road, duration):
         var_j2 = 4.0 * integral / duration
         out[key] = float(np.sqrt(var_j2) / (2.0 * np.sqrt(C[i] @ g)))
     return out
+
+
+def s0_exact(road, vehicle=None):
+    """Exact stationary J1-J3 of the paper's S0 (Table 2 values) on a road (and a quarter
+    car: default the paper's): [m/s^2, m, N]."""
+    car = build("S0", vehicle=vehicle)
+    J = stationary_rms(car, car.c, road)
+    return [float(J[k]) for k in ("J1", "J2", "J3")]

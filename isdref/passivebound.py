@@ -55,7 +55,7 @@ from scipy.linalg import solve_continuous_lyapunov
 from scipy.optimize import minimize
 from scipy.signal import ss2tf
 
-from . import paper, registry
+from . import linear, paper, registry
 from .errors import IsdrefError, NumericalError
 from .road import Road
 
@@ -448,14 +448,21 @@ class Problem:
         return k_lo + x[0] * (k_hi - k_lo), c_lo + x[1] * (c_hi - c_lo), x[2:]
 
 
+def eq23_bounds(reading, road):
+    """Eq. 23's J2 <= fd/3 and J3 <= G/3 on `road`, ``{'J2': m, 'J3': N}``: under the
+    'absolute' reading the paper's numbers, under the 'relative' one scaled by the paper's
+    S0 (:func:`isdref.paper.eq23_limits`) against S0's exact RMS on this road."""
+    lim = paper.eq23_limits(reading, linear.s0_exact(road) if reading == "relative" else None)
+    return {"J2": lim["J2"], "J3": lim["J3"]}
+
+
 def default_problem(vehicle=None, road=None, reading="absolute"):
-    """The topology search's problem: eq. 23's J2 <= fd/3 and J3 <= G/3 (under the reading
-    of :class:`isdref.topology.Settings`), k1 and c in eq. 24's bounds."""
-    from .topology import Settings
+    """The topology search's problem: eq. 23's bounds (:func:`eq23_bounds`), k1 and c in
+    eq. 24's bounds."""
     road = road or Road()
     b = paper.bounds()
-    return Problem(vehicle or registry.DEFAULT_VEHICLE, road,
-                   Settings(reading=reading, road=road).limits(), b["k1"], b["cmax"])
+    return Problem(vehicle or registry.DEFAULT_VEHICLE, road, eq23_bounds(reading, road),
+                   b["k1"], b["cmax"])
 
 
 class _Evaluator:

@@ -59,6 +59,7 @@ import numpy as np
 
 from . import __version__, design, expr, paper, registry, spnets
 from .errors import IsdrefError, NumericalError
+from .linear import s0_exact
 from .networks import Element, Parallel, Series, describe, elements, prune
 from .road import Road
 
@@ -187,20 +188,8 @@ class Settings:
     def limits(self):
         """Stage-1 bounds ``{'J2': m, 'J3': N}`` (eq. 23 under the reading; {} when not
         `constrained`)."""
-        if not self.constrained:
-            return {}
-        lim = paper.eq23_limits(self.reading, s0_exact(self.road)
-                                if self.reading == "relative" else None)
-        return {"J2": lim["J2"], "J3": lim["J3"]}
-
-
-def s0_exact(road, vehicle=None):
-    """Exact stationary J1-J3 of the paper's S0 (Table 2 values) on a road (and a quarter
-    car: default the paper's)."""
-    from . import linear, quartercar
-    car = quartercar.build("S0", vehicle=vehicle)
-    J = linear.stationary_rms(car, car.c, road)
-    return [float(J[k]) for k in ("J1", "J2", "J3")]
+        from .passivebound import eq23_bounds
+        return eq23_bounds(self.reading, self.road) if self.constrained else {}
 
 
 # --- candidates ---------------------------------------------------------------------

@@ -11,7 +11,7 @@ import matplotlib.colors as mcolors  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from isdref import engine, figures, paper, report  # noqa: E402
+from isdref import engine, figures, linear, paper, report  # noqa: E402
 from isdref.errors import IsdrefError  # noqa: E402
 
 
@@ -269,7 +269,7 @@ def test_eq23_has_one_definition():
         paper.eq23_limits("relative")
     from isdref import topology
     s = topology.Settings(reading="relative")
-    lim = paper.eq23_limits("relative", topology.s0_exact(s.road))
+    lim = paper.eq23_limits("relative", linear.s0_exact(s.road))
     assert s.limits() == {"J2": lim["J2"], "J3": lim["J3"]}
 
 

@@ -1,10 +1,14 @@
 """The suite's own guarantees: the same verdict on a loaded machine, no test that can hang
-CI, caches of its own."""
+CI, caches of its own; and the package's layers."""
 import os
 import re
+import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 TESTS = Path(__file__).resolve().parent
+ROOT = TESTS.parent
 
 
 def test_every_test_has_a_time_limit(pytestconfig):
@@ -38,3 +42,32 @@ def test_xdist_workers_share_the_controllers_cache_folder():
         return
     assert os.environ["ISDREF_TEST_ROOT_OWNER"] != str(os.getpid())   # made by the controller
     assert Path(os.environ["ISDREF_CACHE_DIR"]).parent == Path(os.environ["ISDREF_TEST_ROOT"])
+
+
+def _lint_imports(root):
+    """import-linter's contracts of `root`/pyproject.toml on the package in `root`."""
+    return subprocess.run([sys.executable, "-c", "import sys, importlinter.cli as c; "
+                           "sys.exit(c.lint_imports(no_cache=True, no_logo=True))"],
+                          cwd=root, capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "PYTHONPATH": str(root)})
+
+
+def test_every_module_imports_only_from_the_layers_below_it():
+    # pyproject.toml's layers contract (network < model < engines < studies < report <
+    # api < cli): no module imports a layer above its own, lazily or not
+    out = _lint_imports(ROOT)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-2000:]
+
+
+def test_the_layers_contract_fails_on_a_cycle(tmp_path):
+    # the engine <-> kernelgen cycle of issue 19, planted in a copy of the package
+    shutil.copytree(ROOT / "isdref", tmp_path / "isdref",
+                    ignore=shutil.ignore_patterns("__pycache__", "data"))
+    shutil.copy(ROOT / "pyproject.toml", tmp_path)
+    (tmp_path / "isdref" / "data").mkdir()
+    (tmp_path / "isdref" / "data" / "__init__.py").write_text("")
+    gen = tmp_path / "isdref" / "kernelgen.py"
+    gen.write_text(gen.read_text() + "\n\ndef _planted():\n    from .engine import BLOW_UP\n"
+                   "    return BLOW_UP\n")
+    out = _lint_imports(tmp_path)
+    assert out.returncode == 1 and "isdref.kernelgen -> isdref.engine" in out.stdout

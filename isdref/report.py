@@ -59,7 +59,7 @@ PROFILES = {
               "controllers": dict(seeds=2, duration=10.0),
               "design": dict(budget=60, seeds=(0,), duration=5.0),
               "standard": dict(starts=1, stiffness=(20e3, 60e3)),
-              "vehicle": dict(speeds=(20.0,), seeds=(0,), duration=10.0, warmup=2.0),
+              "vehicle": dict(speeds=(20.0,), seeds=(0, 1), duration=5.0, warmup=1.0),
               "topology": dict(max_elements=1, starts=1, stage="pdd", scheduler="serial",
                                top=1, budget=30, seeds=(0,), duration=5.0, band_seeds=2,
                                bound_starts=1),
@@ -72,7 +72,7 @@ PROFILES = {
               "controllers": dict(seeds=20, duration=100.0),
               "design": dict(budget=450, seeds=(0, 1, 2, 3), duration=50.0),
               "standard": dict(starts=3),
-              "vehicle": dict(seeds=(0, 1), duration=60.0, warmup=5.0),
+              "vehicle": dict(seeds=(0, 1, 2, 3), duration=30.0, warmup=5.0),
               "topology": dict(max_elements=3, starts=4, stage="linear", scheduler="local"),
               "nonlinear": dict(seeds=4, duration=50.0, warmup=5.0),
               "tradeoff": dict(points=8, networks=2)},
@@ -302,7 +302,9 @@ def _study_figures(res):
         figs["standard_layouts"] = plt.figure(figsize=(10, 5), layout="constrained")
         standard.plot(figs["standard_layouts"], res["standard_layouts"])
         _legend_below(figs["standard_layouts"])
-        figs["full_vehicle"] = plt.figure(figsize=(10, 4.5), layout="constrained")
+        n_cars = len(dict.fromkeys(r["car"] for r in res["full_vehicle"]))
+        figs["full_vehicle"] = plt.figure(figsize=(10, 1.0 + 3.8 * n_cars),
+                                          layout="constrained")
         fullvehicle.plot(figs["full_vehicle"], res["full_vehicle"])
         figs["topology"] = plt.figure(figsize=(10, 4.5), layout="constrained")
         topology.plot(figs["topology"], res["topology"])
@@ -546,44 +548,63 @@ def _tables(res):
 
 
 def _vehicle_tables(res):
-    """The full-vehicle study's tables: at the speed nearest 20 m/s per corner and for the
-    body, over speed, and its cross-validation."""
+    """The full-vehicle study's tables: per car at the speed nearest 20 m/s per corner and
+    for the body, over speed, and the paper car's cross-validation."""
     rows = res["full_vehicle"]
-    at = min(rows, key=lambda r: abs(r["speed"] - 20.0))
     units = {"J1": "m/s^2", "J2": "m", "J3": "N"}
-    corners = [{"corner": c, "quantity": f"{j} ({units[j]})",
-                "S0 passive": at["S0"]["corners"][c][j]["mean"],
-                "S4 with PDD": at["S4"]["corners"][c][j]["mean"],
-                "improvement (%)": at["change_pct"]["corners"][c][j]}
-               for c in at["S0"]["corners"] for j in ("J1", "J2", "J3")]
-    corners += [{"corner": "quarter car", "quantity": f"{j} ({units[j]})",
-                 "S0 passive": at["quarter"]["S0"][j], "S4 with PDD": at["quarter"]["S4"][j],
-                 "improvement (%)": at["change_pct"]["quarter"][j]} for j in ("J1", "J2", "J3")]
-    body_units = {"heave_acc": "m/s^2", "pitch_acc": "rad/s^2", "roll_acc": "rad/s^2",
-                  "seat_acc": "m/s^2"}
-    body = [{"quantity": f"RMS {q.replace('_acc', ' acceleration')} ({body_units[q]})",
-             "S0 passive": at["S0"]["body"][q]["mean"], "S4 with PDD": at["S4"]["body"][q]["mean"],
-             "improvement (%)": at["change_pct"]["body"][q]} for q in at["S0"]["body"]]
-    iso_units = {"seat_wk": ("W_k", "m/s^2", "m/s^1.75"), "pitch_we": ("W_e", "rad/s^2",
-                                                                        "rad/s^1.75"),
-                 "roll_we": ("W_e", "rad/s^2", "rad/s^1.75")}
-    for k, (w, u_rms, u_vdv) in iso_units.items():
-        for what, unit in (("rms", u_rms), ("vdv", u_vdv)):
-            body.append({"quantity": f"{k.split('_')[0]} ISO 2631 {w} "
-                                     f"{'weighted RMS' if what == 'rms' else 'VDV'} ({unit})",
-                         "S0 passive": at["S0"]["iso2631"][k][what]["mean"],
-                         "S4 with PDD": at["S4"]["iso2631"][k][what]["mean"],
-                         "improvement (%)": at["change_pct"]["iso2631"][k][what]})
+    cars = list(dict.fromkeys(r["car"] for r in rows))
+    ats = [min((r for r in rows if r["car"] == car), key=lambda r: abs(r["speed"] - 20.0))
+           for car in cars]
+
+    def cell(at, base, new, pct, ci, **label):
+        return {"car": at["car"], **label, "S0 passive": base, "S4 with PDD": new,
+                "improvement (%)": pct, "+- 95 % (%)": ci}
+
+    corners, body = [], []
+    for at in ats:
+        ch, ci = at["change_pct"], at["change_ci95"]
+        corners += [cell(at, at["S0"]["corners"][c][j]["mean"], at["S4"]["corners"][c][j]["mean"],
+                         ch["corners"][c][j], ci["corners"][c][j], corner=c,
+                         quantity=f"{j} ({units[j]})")
+                    for c in at["S0"]["corners"] for j in ("J1", "J2", "J3")]
+        q0, q4 = at["quarter"]["S0"], at["quarter"]["S4"]
+        corners += [cell(at, q0["corners"]["Q"][j]["mean"], q4["corners"]["Q"][j]["mean"],
+                         ch["quarter"][j], ci["quarter"][j],
+                         corner=f"quarter car ({at['quarter_ms']:.4g} kg)",
+                         quantity=f"{j} ({units[j]})") for j in ("J1", "J2", "J3")]
+        corners.append(cell(at, q0["iso2631"]["seat_wk"]["rms"]["mean"],
+                            q4["iso2631"]["seat_wk"]["rms"]["mean"], ch["quarter"]["W_k"],
+                            ci["quarter"]["W_k"], corner=f"quarter car ({at['quarter_ms']:.4g} kg)",
+                            quantity="ISO 2631 W_k weighted RMS (m/s^2)"))
+        body_units = {"heave_acc": "m/s^2", "pitch_acc": "rad/s^2", "roll_acc": "rad/s^2",
+                      "seat_acc": "m/s^2"}
+        body += [cell(at, at["S0"]["body"][q]["mean"], at["S4"]["body"][q]["mean"],
+                      ch["body"][q], ci["body"][q],
+                      quantity=f"RMS {q.replace('_acc', ' acceleration')} ({body_units[q]})")
+                 for q in at["S0"]["body"]]
+        iso_units = {"seat_wk": ("W_k", "m/s^2", "m/s^1.75"),
+                     "pitch_we": ("W_e", "rad/s^2", "rad/s^1.75"),
+                     "roll_we": ("W_e", "rad/s^2", "rad/s^1.75")}
+        for k, (w, u_rms, u_vdv) in iso_units.items():
+            for what, unit in (("rms", u_rms), ("vdv", u_vdv)):
+                body.append(cell(at, at["S0"]["iso2631"][k][what]["mean"],
+                                 at["S4"]["iso2631"][k][what]["mean"], ch["iso2631"][k][what],
+                                 ci["iso2631"][k][what],
+                                 quantity=f"{k.split('_')[0]} ISO 2631 {w} "
+                                 f"{'weighted RMS' if what == 'rms' else 'VDV'} ({unit})"))
     sweep = []
     for r in rows:
-        ch = r["change_pct"]
-        j1 = [ch["corners"][c]["J1"] for c in ch["corners"]]
-        j3 = [ch["corners"][c]["J3"] for c in ch["corners"]]
-        sweep.append({"speed (m/s)": r["speed"], "corner J1: worst (%)": min(j1),
-                      "corner J1: best (%)": max(j1), "quarter car J1 (%)": ch["quarter"]["J1"],
+        ch, ci = r["change_pct"], r["change_ci95"]
+        worst = min(ch["corners"], key=lambda c: ch["corners"][c]["J1"])
+        sweep.append({"car": r["car"], "speed (m/s)": r["speed"], "worst corner": worst,
+                      "its J1 (%)": ch["corners"][worst]["J1"],
+                      "quarter car J1 (%)": ch["quarter"]["J1"],
                       "seat W_k RMS (%)": ch["iso2631"]["seat_wk"]["rms"],
-                      "seat VDV (%)": ch["iso2631"]["seat_wk"]["vdv"],
-                      "corner J3: worst (%)": min(j3), "quarter car J3 (%)": ch["quarter"]["J3"]})
+                      "seat W_k +- 95 % (%)": ci["iso2631"]["seat_wk"]["rms"],
+                      "quarter car W_k RMS (%)": ch["quarter"]["W_k"],
+                      "quarter W_k +- 95 % (%)": ci["quarter"]["W_k"],
+                      "corner J3: worst (%)": min(ch["corners"][c]["J3"] for c in ch["corners"]),
+                      "quarter car J3 (%)": ch["quarter"]["J3"]})
     xc = [{"check": _VEHICLE_CHECKS.get(k, k), "error": v["error"], "threshold": v["threshold"],
            "pass": v["pass"]} for k, v in res["vehicle_crosscheck"].items() if "error" in v]
     return {"vehicle_corners": pd.DataFrame(corners), "vehicle_body": pd.DataFrame(body),
@@ -905,7 +926,7 @@ def _sec_findings(res, tables):
         text += ["", f"**At equal tire load** ([Trade-off](#tradeoff)), where the table above "
                      f"compares struts with different J3: {like.strip()}"]
     fv = res["full_vehicle_verdict"]
-    text += ["", f"Beyond the paper, on a full car ([Full vehicle](#full_vehicle)): {fv['text']}."]
+    text += ["", f"Beyond the paper, on full cars ([Full vehicle](#full_vehicle)): {fv['text']}."]
     limit = _bounds_sentence(res["topology"])
     text += ["", f"Topology ([Topology search](#topology)): {_topology_sentence(res['topology'])}"
              f"{'; ' + limit[0].lower() + limit[1:] if limit else ''}."]
@@ -1522,26 +1543,41 @@ def _sec_vehicle(res, tables):
     """The Full-vehicle study (:mod:`isdref.fullvehicle`)."""
     rows = res["full_vehicle"]
     cfg = PROFILES[res["provenance"]["profile"]]["vehicle"]
-    at = min(rows, key=lambda r: abs(r["speed"] - 20.0))
-    v = vehicle.load(fullvehicle.VEHICLE)
+    cars = list(dict.fromkeys(r["car"] for r in rows))
+    at = min((r["speed"] for r in rows), key=lambda u: abs(u - 20.0))
     xc = res["vehicle_crosscheck"]
     ok = all(r.get("pass", True) for r in xc.values())
+
+    def car(name):
+        v = vehicle.load(name)
+        q = next(r["quarter_ms"] for r in rows if r["car"] == name)
+        return (f"{name} (ms {v.ms:g} kg, pitch inertia {v.Iy:g} kg m^2 = "
+                f"{v.Iy / (v.ms * v.a * v.b):.3g} ms a b, roll inertia {v.Ix:g} kg m^2, a = "
+                f"{v.a:g} m, b = {v.b:g} m, tracks {v.track_front:g} and {v.track_rear:g} m, "
+                f"seat at x = {v.seat[0]:g} m, y = {v.seat[1]:g} m; its quarter car: {q:.4g} "
+                f"kg on the front-left wheel)")
+
     text = (
         f"Does S4 with the PDD law at every corner still beat the passive S0 when heave, pitch "
-        f"and roll couple the corners? The car ({fullvehicle.VEHICLE}, "
-        f"isdref/data/multibody.toml) is the paper's quarter car at four corners (ms "
-        f"{v.ms:g} kg, pitch inertia ms a b = {v.Iy:g} kg m^2, roll inertia {v.Ix:g} kg m^2, "
-        f"a = b = {v.a:g} m, track {v.track_front:g} m, seat at x = {v.seat[0]:g} m, "
-        f"y = {v.seat[1]:g} m) on correlated wheel tracks of a grade C road (Ammon-type "
+        f"and roll couple the corners? Two cars (isdref/data/multibody.toml): "
+        + " and ".join(car(n) for n in cars) + ". The first is the paper's quarter car at four "
+        f"corners, with a = b and pitch inertia ms a b, so that front and rear do not couple "
+        f"through the springs; the second has its own masses, tires and geometry and the "
+        f"paper's struts. Both run on correlated wheel tracks of a grade C road (Ammon-type "
         f"coherence, 1/2 at a wavelength of 2 pi track / 2.516), the rear wheels on the front "
-        f"wheels' road (a + b) / u later. S0 and S4-PDD run on the same roads in the compiled "
-        f"engine ({_runs(cfg['seeds'], cfg['duration'])} per speed, the first "
-        f"{cfg['warmup']:g} s left out), and so does the quarter car (on the front-left "
-        f"track). Comfort as people feel it: ISO 2631-1 weighted RMS and vibration dose value "
-        f"of the seat's vertical (W_k), pitch and roll (W_e) accelerations, before the axis "
-        f"factors k.\n\n"
-        f"**Verdict: {res['full_vehicle_verdict']['text']}.** At {at['speed']:g} m/s "
-        f"({_ref('tab-vehicle_corners')}, {_ref('tab-vehicle_body')}) and over 10-30 m/s "
+        f"wheels' road (a + b) / u later. Each car's quarter car is its front-left corner "
+        f"alone (the static share of the body on that wheel, the wheel, tire and strut), "
+        f"simulated by the same engine as a car of one corner. S0 and S4-PDD run on the same "
+        f"roads in the compiled engine ({_runs(cfg['seeds'], cfg['duration'])} per speed and "
+        f"car, the first {cfg['warmup']:g} s left out); every improvement is the mean of the "
+        f"per-seed improvements with its 95 % interval. Like is compared with like: each "
+        f"corner's J1 with the quarter car's J1, the seat's ISO 2631-1 W_k-weighted RMS with "
+        f"the quarter car's W_k-weighted body acceleration. Comfort as people feel it: ISO "
+        f"2631-1 weighted RMS and vibration dose value of the seat's vertical (W_k), pitch and "
+        f"roll (W_e) accelerations, before the axis factors k.\n\n"
+        f"**Verdict: {res['full_vehicle_verdict']['text']}.** At {at:g} m/s "
+        f"({_ref('tab-vehicle_corners')}, {_ref('tab-vehicle_body')}) and over "
+        f"{min(r['speed'] for r in rows):g}-{max(r['speed'] for r in rows):g} m/s "
         f"({_ref('fig-full_vehicle')}, {_ref('tab-vehicle_sweep')}). The tire-load penalty of "
         f"S4-PDD the quarter car shows (J3) carries over to every corner.\n\n"
         f"Engines ({_ref('tab-vehicle_crosscheck')}): MuJoCo's full-car model "
@@ -1555,19 +1591,21 @@ def _sec_vehicle(res, tables):
     return Section(
         "full_vehicle", "Full vehicle", text,
         figures=(FigureRef("full_vehicle", "Improvement of S4 with PDD over the passive S0 "
-                           "against speed on the full car, per corner and for the seat "
-                           "(ISO 2631 W_k), beside the quarter car on the same roads; left: "
-                           "body acceleration J1, right: dynamic tire load J3 (negative: "
-                           "worse)."),),
-        tables=(TableRef("vehicle_corners", f"Per corner at {at['speed']:g} m/s: J1-J3 of S0 "
-                         "and S4-PDD (means over the seeds) and the improvement, with the "
-                         "quarter car's.", tables["vehicle_corners"]),
-                TableRef("vehicle_body", f"The body at {at['speed']:g} m/s: RMS heave, pitch, "
+                           "against speed, one row per car: per corner and for the seat "
+                           "(ISO 2631 W_k), beside the car's quarter car on roads of the same "
+                           "seeds; left: body acceleration J1 and W_k, right: dynamic tire load "
+                           "J3 (negative: worse); bars: 95 % intervals of the paired means."),),
+        tables=(TableRef("vehicle_corners", f"Per car and corner at {at:g} m/s: J1-J3 of S0 "
+                         "and S4-PDD (means over the seeds) and the improvement with its 95 % "
+                         "half-width, and the quarter car's, W_k included.",
+                         tables["vehicle_corners"]),
+                TableRef("vehicle_body", f"Per car, the body at {at:g} m/s: RMS heave, pitch, "
                          "roll and seat accelerations, ISO 2631-1 weighted RMS and VDV.",
                          tables["vehicle_body"]),
-                TableRef("vehicle_sweep", "Over speed: the worst and best corner's J1 "
-                         "improvement, the seat's, and the quarter car's; J3 likewise.",
-                         tables["vehicle_sweep"]),
+                TableRef("vehicle_sweep", "Over speed, per car: the worst corner's J1 "
+                         "improvement beside the quarter car's J1, the seat's W_k beside the "
+                         "quarter car's W_k (with 95 % half-widths), and the worst corner's J3 "
+                         "beside the quarter car's.", tables["vehicle_sweep"]),
                 TableRef("vehicle_crosscheck", "Full-car cross-validation (S4, PDD, "
                          "isdref.crosscheck.check_vehicle): error of each check against its "
                          "threshold.", tables["vehicle_crosscheck"])))

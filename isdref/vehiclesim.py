@@ -676,8 +676,9 @@ def evaluate(model, law="passive", road=None, seeds=(0,), duration=100.0, warmup
     dict
         ``corners``: ``{corner: {'J1', 'J2', 'J3'}}`` (RMS body-point acceleration m/s^2,
         travel m, dynamic tire load N); ``body``: RMS heave, pitch, (roll) and seat
-        accelerations; ``iso2631``: weighted RMS and VDV; each a mean over the seeds,
-        with ``*_se`` standard errors when there are several; ``seeds``.
+        accelerations; ``iso2631``: weighted RMS and VDV; each ``{'mean', 'values'}`` (the
+        seeds' mean and each seed's value, in the order of ``seeds``) and ``se`` (standard
+        error) when there are several; ``seeds``.
     """
     from .road import Road
     from . import engine as engine_mod
@@ -708,7 +709,7 @@ def evaluate(model, law="passive", road=None, seeds=(0,), duration=100.0, warmup
 def _aggregate(model, per_seed, seeds):
     def stat(values):
         a = np.array(values)
-        out = {"mean": float(a.mean())}
+        out = {"mean": float(a.mean()), "values": a.tolist()}
         if len(a) > 1:
             out["se"] = float(a.std(ddof=1) / math.sqrt(len(a)))
         return out

@@ -28,7 +28,7 @@ import numpy as np
 from . import realize, registry
 from .errors import IsdrefError
 from .vehicle import (BODY_ACC, F_REST, G, N_ROWS, TIRE_LOAD, TRAVEL, V, VS, VU, Corner,
-                      Vehicle, mechanism)
+                      Vehicle, mechanism, strut_values)
 
 VEHICLE_PARAMS = registry.VEHICLE_PARAMS
 
@@ -57,26 +57,18 @@ def check_params(layout, values, vehicle=None):
         mass or tire stiffness, or cmin > cmax.
     """
     allowed = layout.params + VEHICLE_PARAMS
-    out = {**registry.vehicle(vehicle or layout.vehicle), **layout.defaults}
-    for name, value in values.items():
-        if name not in allowed:
-            raise IsdrefError(f"unknown parameter {name!r} for {layout.expression!r}; "
-                              f"known: {', '.join(allowed)}")
-        out[name] = registry.check_value(name, value)
-    if layout.controlled and layout.controlled in out:
-        out.setdefault("cmin", out[layout.controlled])
-        out.setdefault("cmax", out[layout.controlled])
-    missing = [n for n in allowed if n not in out]
-    if missing:
-        raise IsdrefError(f"no value for {', '.join(missing)} in {layout.expression!r}; give "
-                          f"{'them' if len(missing) > 1 else 'it'} with values", param="values")
-    out = {k: registry.check_value(k, out[k]) for k in allowed}
-    for name in VEHICLE_PARAMS:
-        if out[name] <= 0:
-            raise IsdrefError(f"parameter {name} must be > 0, got {out[name]!r}")
-    if layout.controlled and out["cmin"] > out["cmax"]:
-        raise IsdrefError(f"cmin ({out['cmin']:g}) must not exceed cmax ({out['cmax']:g})")
-    return out
+    unknown = [name for name in values if name not in allowed]
+    if unknown:
+        raise IsdrefError(f"unknown parameter {unknown[0]!r} for {layout.expression!r}; "
+                          f"known: {', '.join(allowed)}")
+    car = {**registry.vehicle(vehicle or layout.vehicle), **values}
+    car = {name: registry.check_value(name, car[name]) for name in VEHICLE_PARAMS}
+    for name, value in car.items():
+        if not value > 0:
+            raise IsdrefError(f"parameter {name} must be > 0, got {value!r}")
+    strut = strut_values(layout, layout.defaults,
+                         {k: v for k, v in values.items() if k in layout.params})
+    return {**strut, **car}
 
 
 @dataclass(frozen=True)

@@ -206,8 +206,7 @@ class Vehicle:
                 raise IsdrefError(f"unknown parameter {unknown[0]!r} for the {self.kind} car "
                                   f"{self.name} with {lay.expression!r}; known: "
                                   f"{', '.join(known)}")
-            vals = _complete(lay, base, values)
-            _check_values(lay, vals, f"corner {c.name}")
+            vals = strut_values(lay, base, values, f"corner {c.name}")
             mu, kt = (_checked(k, wheel[k], f"corner {c.name}") if k in wheel
                       else getattr(c, k) for k in _WHEEL_PARAMS)
             out.append(Corner(c.name, c.x, c.y, mu, kt, lay, vals, c.track, c.rear))
@@ -241,23 +240,52 @@ def _checked(name, value, where):
     return v
 
 
-def _complete(layout, defaults, given):
-    """The strut's values: `given` over `defaults`; a controlled damper given without its
-    range gets cmin = cmax = its value (a passive corner, as on the quarter car)."""
-    vals = {**defaults, **given}
+def strut_values(layout, defaults, given, where=""):
+    """A strut's parameter values, checked: the one rule of every car's corners.
+
+    Parameters
+    ----------
+    layout : registry.Layout
+    defaults : dict
+        Values of the parameters not given (the layout's, or a corner's own).
+    given : dict
+        ``{name: value}`` in SI units over `defaults`, names among ``layout.params``.
+    where : str
+        What the values belong to, for messages ('' or e.g. 'corner FL').
+
+    Returns
+    -------
+    dict
+        Every parameter of the layout, as floats, in ``layout.params`` order. A controlled
+        damper given without its range: the range stays when `defaults` hold a semi-active
+        one (cmin < cmax: the law's range, the value being the fixed damper of passive and
+        linear runs), and follows the value otherwise (a passive corner); a layout without
+        a range gets cmin = cmax = its controlled damper.
+
+    Raises
+    ------
+    IsdrefError
+        A missing or bad value (:func:`isdref.registry.check_value`), cmin > cmax.
+    """
+    at = f"{where}: " if where else ""
+    vals = {**defaults, **{k: registry.check_value(k, v) for k, v in given.items()}}
     c = layout.controlled
-    if c and c in given and "cmin" not in given and "cmax" not in given:
-        vals["cmin"] = vals["cmax"] = given[c]
-    return vals
-
-
-def _check_values(layout, values, where):
-    for name in layout.params:
-        if name not in values:
-            raise IsdrefError(f"{where}: no value for {name} in {layout.expression!r}")
-        registry.check_value(name, values[name])
-    if layout.controlled and values["cmin"] > values["cmax"]:
-        raise IsdrefError(f"{where}: cmin must not exceed cmax")
+    if c and c in given and "cmin" not in given and "cmax" not in given and \
+            not defaults.get("cmin", math.inf) < defaults.get("cmax", -math.inf):
+        vals["cmin"] = vals["cmax"] = vals[c]
+    if c and c in vals:
+        vals.setdefault("cmin", vals[c])
+        vals.setdefault("cmax", vals[c])
+    missing = [n for n in layout.params if n not in vals]
+    if missing:
+        raise IsdrefError(f"{at}no value for {', '.join(missing)} in {layout.expression!r}; "
+                          f"give {'them' if len(missing) > 1 else 'it'} with values",
+                          param="values")
+    out = {k: registry.check_value(k, vals[k]) for k in layout.params}
+    if c and not out["cmin"] <= out["cmax"]:
+        raise IsdrefError(f"{at}cmin ({out['cmin']:g}) must not exceed cmax "
+                          f"({out['cmax']:g})")
+    return out
 
 
 @functools.cache
@@ -349,9 +377,8 @@ def _corner(name, kind, c, ax, where):
     if unknown:
         raise IsdrefError(f"{where}: unknown parameter {unknown[0]!r} for "
                           f"{lay.expression!r} (known: {', '.join(lay.params)})")
-    vals = _complete(lay, lay.defaults, {k: _number(v, f"{where}, {k}")
-                                         for k, v in given.items()})
-    _check_values(lay, vals, where)
+    vals = strut_values(lay, lay.defaults, {k: _number(v, f"{where}, {k}")
+                                            for k, v in given.items()}, where)
     return mu, kt, lay, vals
 
 

@@ -166,3 +166,18 @@ def test_a_one_corner_car_refuses_what_the_vehicle_path_cannot_do():
     _, one = _one_corner("S0")
     with pytest.raises(IsdrefError, match="filtered road"):
         vehiclelinear.rms(one, one.fixed_dampers(), Road(kind="white-velocity"))
+
+
+@pytest.mark.parametrize("layout, kept", [("S4", True), ("S0", False)])
+def test_one_rule_for_a_controlled_dampers_range_on_every_car(layout, kept):
+    # --set c alone keeps a semi-active layout's law range (S4: 788-9961 N s/m) and makes a
+    # passive one's follow it (S0), on the quarter car and at every corner of a vehicle alike
+    qc = quartercar.build(layout, {"c": 1500.0})
+    rng = (qc.params["cmin"], qc.params["cmax"])
+    assert (rng == (788.0, 9961.0)) if kept else (rng == (1500.0, 1500.0))
+    for name in ("wang2024_half", "wang2024_full"):
+        v = vehicle.load(name).with_strut(layout, {"c": 1500.0})
+        for c in v.corners:
+            assert c.values == {k: qc.params[k] for k in qc.layout.params}
+    with pytest.raises(IsdrefError, match=r"corner F: cmin \(2000\) must not exceed"):
+        vehicle.load("wang2024_half").with_strut(layout, {"cmin": 2000.0, "cmax": 1000.0})

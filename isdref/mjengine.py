@@ -592,13 +592,19 @@ def simulate(structure, values=None, law="passive", seeds=(0,), duration=100.0, 
     ctrl = controllers.for_car(law, car, **options)
     warnings = engine.check_step([car], [ctrl], dt, stops)
     measured = engine.measured_path(road, seeds, n_steps, dt)
-    hist = []
-    for seed in seeds:
-        z = measured[0] if measured is not None else \
-            RoadStream(road, dt, np.random.default_rng(int(seed))).take(n_steps, include_start=True)
-        hist.append(simulate_path(car.layout, z, dt, law, car.params, vehicle=vehicle,
-                                  tire_liftoff=tire_liftoff, stops=stops,
-                                  inerter_friction=inerter_friction, **options))
+    z = np.array([measured[0] if measured is not None else
+                  RoadStream(road, dt, np.random.default_rng(int(seed))).take(
+                      n_steps, include_start=True) for seed in seeds])
+    if native_available():          # every seed a rollout of one model, over the threads
+        checked = engine.check_stops(stops) if stops is not None else None
+        model, lay = load(car.layout, car.params, dt, vehicle, ctrl, tire_liftoff,
+                          checked, inerter_friction)
+        hist = list(_run(model, [lay], [ctrl], z[:, None], dt, True,
+                         min(engine.THREADS, len(z)), liftoff=tire_liftoff, stops=checked)[:, 0])
+    else:                           # the Python callback: one rollout at a time
+        hist = [simulate_path(car.layout, path, dt, law, car.params, vehicle=vehicle,
+                              tire_liftoff=tire_liftoff, stops=stops,
+                              inerter_friction=inerter_friction, **options) for path in z]
     res = engine.result_from_histories(hist, dt, ctrl.cmin, ctrl.cmax, seeds, warmup,
                                        car.static_tire_load if tire_liftoff else math.inf,
                                        engine.check_stops(stops)[0])

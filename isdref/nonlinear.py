@@ -18,8 +18,10 @@ between cases are paired) and each with 95 % confidence intervals of its Monte C
   ``frictionloss`` on the flywheel, :func:`isdref.mjcf.generate`) and parasitic viscous
   damping in parallel with each inerter (:func:`isdref.registry.with_inerter_damping`),
   the change of J1-J3 against the ideal inerter and the least value that changes a
-  metric by more than :data:`THRESHOLD`. Every case runs in MuJoCo, the one engine with
-  dry friction, so the comparisons are paired run by run.
+  metric by more than :data:`THRESHOLD`. Friction runs in MuJoCo, the one engine with dry
+  friction, and parasitic damping (a linear element) in the compiled engine, every value in
+  one batch; each is compared with the ideal inerter in its own engine, run by run on the
+  same roads (the engines agree to 1e-6 on a damped strut, tests/test_inerter_losses.py).
 * :func:`tuned_study`: every law on S4 with its own damping range, tuned under eq. 23 at
   a realistic damper lag (15 ms) and compared on fresh roads, so that no baseline is judged
   with PDD's cmin/cmax.
@@ -71,11 +73,11 @@ def _vs(res, passive_j1):
             "J1_vs_passive_paired": list(ci95(j1 / passive_j1 - 1))}
 
 
-def _stats(res):
-    """J1-J3 and RMS jerk of parameter set 0 of an engine Result: {name: [mean, ci95]}."""
-    J = res.J[0]
+def _stats(res, p=0):
+    """J1-J3 and RMS jerk of parameter set `p` of an engine Result: {name: [mean, ci95]}."""
+    J = res.J[p]
     out = {k: list(ci95(J[:, i])) for i, k in enumerate(("J1", "J2", "J3"))}
-    out["jerk"] = list(ci95(res.jerk_rms[0]))
+    out["jerk"] = list(ci95(res.jerk_rms[p]))
     return out
 
 
@@ -397,6 +399,11 @@ def inerter_study(cases=None, frictions=FRICTIONS, dampings=INERTER_DAMPINGS, se
         notes.extend(res.warnings)
         return res
 
+    def fast(lay, value_sets, law):
+        res = engine.simulate(lay, value_sets, law, sd, duration, dt, road, warmup)
+        notes.extend(res.warnings)
+        return res
+
     for label, structure, values, law in cases:
         car = quartercar.build(registry.lookup(structure), values)
         lay = car.layout
@@ -404,20 +411,22 @@ def inerter_study(cases=None, frictions=FRICTIONS, dampings=INERTER_DAMPINGS, se
         ideal[label] = _stats(base)
         settings[label] = {"expression": lay.expression, "law": law, "parameters": car.params}
         onset[label] = {"friction": None, "damping": None}
-        for effect, grid in (("friction", frictions), ("damping", dampings)):
-            for v in grid:
-                if effect == "friction":
-                    res = run(lay, car.params, law, float(v))
-                else:
-                    res = run(*registry.with_inerter_damping(car.layout, car.params, v), law)
-                change = {k: list(ci95(res.J[0, :, i] / base.J[0, :, i] - 1))
-                          for i, k in enumerate(("J1", "J2", "J3"))}
-                rows.append({"case": label, "expression": lay.expression, "law": law,
-                             "effect": effect, "value": float(v), "J": _stats(res),
-                             "change": change})
-                if onset[label][effect] is None and any(
-                        not (abs(m) - h <= THRESHOLD) for m, h in change.values()):
-                    onset[label][effect] = float(v)
+        # dry friction: MuJoCo, against its ideal run; parasitic damping, a linear element:
+        # the compiled engine, every value in one batch, against its own ideal run
+        runs = [("friction", float(v), run(lay, car.params, law, float(v)), base, 0)
+                for v in frictions]
+        damped = [registry.with_inerter_damping(lay, car.params, v) for v in dampings]
+        batch = fast(damped[0][0], [vals for _, vals in damped], law)
+        ideal_fast = fast(lay, car.params, law)
+        runs += [("damping", float(v), batch, ideal_fast, p) for p, v in enumerate(dampings)]
+        for effect, v, res, ref, p in runs:
+            change = {k: list(ci95(res.J[p, :, i] / ref.J[0, :, i] - 1))
+                      for i, k in enumerate(("J1", "J2", "J3"))}
+            rows.append({"case": label, "expression": lay.expression, "law": law,
+                         "effect": effect, "value": v, "J": _stats(res, p), "change": change})
+            if onset[label][effect] is None and any(
+                    not (abs(m) - h <= THRESHOLD) for m, h in change.values()):
+                onset[label][effect] = v
     return InerterStudy(rows, ideal, onset, {
         "seeds": seeds, "duration": duration, "dt": dt, "warmup": warmup,
         "road": road.describe(), "frictions": [float(v) for v in frictions],

@@ -74,3 +74,20 @@ def test_batch_runs_refuse_bad_roads_and_thread_counts(z, threads, words):
     batch = mjengine.BatchModel("S0", [{}], DT)
     with pytest.raises(IsdrefError, match=words):
         batch.run(z, threads=threads)
+
+
+@pytest.mark.parametrize("name, law, options", [
+    ("S4", "pdd", {}), ("S1", "pdd", {"tau": 0.01}),
+    ("S3", "skyhook", {"tire_liftoff": True, "stops": (0.02, 2e5), "inerter_friction": 20.0})])
+def test_simulate_runs_its_seeds_on_threads_as_one_at_a_time(monkeypatch, name, law, options):
+    # mjengine.simulate rolls every seed out of one model over the threads (native
+    # callback); without the native callback it runs one seed at a time in Python: the
+    # same numbers, bit for bit, lift-off, stops, a lagged damper and friction included
+    road = Road(grade="E")
+    args = dict(seeds=(0, 1, 2), duration=2.0, road=road, warmup=0.5, **options)
+    threaded = mjengine.simulate(name, None, law, **args)
+    monkeypatch.setattr(mjengine, "native_available", lambda: False)
+    alone = mjengine.simulate(name, None, law, **args)
+    for field in ("J", "jerk_rms"):
+        assert np.array_equal(getattr(threaded, field), getattr(alone, field))
+    assert np.array_equal(threaded.history, alone.history)

@@ -1,19 +1,17 @@
 """A quarter car is a car of one corner (issue 19, step 1): one mechanism for one, two and
 four corners, and the vehicle path's linear reference, compiled kernel and MuJoCo model on
 the one-corner car equal the quarter car's own, which are independent code paths."""
-import contextlib
-import io
 import json
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from isdref import (cli, crosscheck, engine, iso2631, linear, mjengine, quartercar, vehicle,
+from isdref import (crosscheck, engine, iso2631, linear, mjengine, quartercar, vehicle,
                     vehiclelinear, vehiclesim)
 from isdref.errors import IsdrefError
 from isdref.road import Road
+from test_vehicle import _cli
 
 ROAD = Road()
 LAYOUTS = ("S0", "S1", "S2", "S3", "S4", "tid", "k | (c + b)")
@@ -123,13 +121,6 @@ def test_a_car_without_rear_wheels_needs_no_road_before_the_run():
     _, one = _one_corner("S0")
     assert vehicle.delay_samples(one.vehicle, 20.0, 1e-3) == (0.0, 0)
     assert vehicle.delay_samples(vehicle.load("wang2024_half"), 20.0, 1e-3)[1] > 0
-
-
-def _cli(*args):
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = cli.main(list(args))
-    return SimpleNamespace(returncode=code, stdout=out.getvalue(), stderr=err.getvalue())
 
 
 def test_cli_vehicle_quarter_is_isdref_simulate():

@@ -1692,9 +1692,12 @@ def _sec_topology(res, tables):
                              tables["topology_crosscheck"]))
     return Section(
         "topology", "Topology search", text,
-        figures=(FigureRef("topology", "Left: J1 against J3 of every optimum, the Pareto "
-                           "front starred, the paper's S1-S4 named; right: J1 against the "
-                           "number of elements in T, the best per size joined."),
+        figures=(FigureRef("topology", "Left: J1 against J3 of every optimum, the "
+                           "non-dominated ones starred, the paper's S1-S4 named: where every "
+                           "optimum stands on the J3 bound, that bound decides J1 (the J1-J3 "
+                           "trade-off itself is the Trade-off section's); right: J1 against "
+                           "the number of elements in T, the best per size joined, and the "
+                           "passive limit no network of that degree can beat."),
                  FigureRef("topology_best", "The best five struts of the exact stage, drawn "
                            "from their expressions with their optimal values.")),
         tables=tuple(tabs))

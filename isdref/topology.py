@@ -1302,8 +1302,10 @@ def _road_text(road):
 # --- figures ------------------------------------------------------------------------
 
 def plot(fig, res):
-    """The search at a glance: J1 against J3 with the front (left) and J1 against the
-    number of elements in T (right), the paper's S1-S4 marked, per stage."""
+    """The search at a glance: J1 against J3 with the non-dominated optima (left; where the
+    tire-load bound is active they stand on it: the J1-J3 trade-off itself is
+    :func:`isdref.tradeoff.plot`'s) and J1 against the number of elements in T with the
+    passive limit of each N (right), the paper's S1-S4 marked, per stage."""
     from .figures import COLORS, OTHERS
     ax_front, ax_size = fig.subplots(1, 2)
     lim = res["limits"]
@@ -1335,7 +1337,13 @@ def plot(fig, res):
     front = [r for r in res["networks"] if r["expression"] in res["front"]
              and r["stage"] == "linear"]
     ax_front.plot([r["J3"] for r in front], [r["J1"] for r in front], "*", ms=12,
-                  color=OTHERS[3], mec="k", mew=0.5, ls="none", label="Pareto front (exact)")
+                  color=OTHERS[3], mec="k", mew=0.5, ls="none",
+                  label="non-dominated optima (exact)")
+    bounds = [b for b in res.get("bounds", []) if b.get("bound") is not None]
+    if bounds:
+        ax_size.plot([b["N"] for b in bounds], [b["bound"] for b in bounds], "k--", lw=1,
+                     marker="_", ms=10,
+                     label="passive limit (T of degree <= N, values unbounded)")
     for r in res["networks"]:
         if r.get("table2"):
             ax_front.plot(r["J3"], r["J1"], "^", color=COLORS["S0"], ms=6, ls="none")
@@ -1343,6 +1351,11 @@ def plot(fig, res):
                               textcoords="offset points", fontsize=7)
     if "J3" in lim:
         ax_front.axvline(lim["J3"], color="0.5", ls="--", lw=0.8, label="J3 bound (eq. 23)")
+        on = [r for r in res["networks"] if r["stage"] == "linear" and r["feasible"]]
+        active = sum(abs(r["J3"] / lim["J3"] - 1) <= 1e-3 for r in on)
+        if on:
+            ax_front.set_title(f"{active} of {len(on)} exact optima on the J3 bound: "
+                               "it decides J1 (see the trade-off)", fontsize=8)
     ax_front.set_xlabel("dynamic tire load J3 (N)")
     ax_front.set_ylabel("body acceleration J1 (m/s$^2$)")
     ax_size.set_title(f"for scale: S0 (Table 2 values, exact) J1 = {res['s0_exact'][0]:.4g} "

@@ -193,9 +193,9 @@ def _quarter(args):
     """The quarter car of ``isdref vehicle quarter`` as a car of one corner: --vehicle (a
     quarter car; default: the layout's), the layout or --network (default S0), --set."""
     from . import quartercar
-    if _multibody(args.vehicle) is not None:
-        raise IsdrefError(f"vehicle {args.vehicle} is a {_multibody(args.vehicle).kind} car, "
-                          "not a quarter car")
+    other = _multibody(args.vehicle)
+    if other is not None:
+        raise IsdrefError(f"vehicle {args.vehicle} is a {other.kind} car, not a quarter car")
     if args.structure is not None and args.network is not None:
         raise IsdrefError("name a layout (e.g. S4) or give --network EXPR, not both")
     expr = next((e for e in (args.network, args.structure) if e is not None), "S0")

@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 
 from . import montecarlo, vehicle, vehiclesim
+from .errors import IsdrefError
 from .road import Road
 
 CARS = ("wang2024_full", "bmw320i_full")
@@ -38,13 +39,14 @@ BASE, TARGET = ("S0", "passive"), ("S4", "pdd")
 WORDS = ("lost", "weakened", "survive")          # worst first
 
 
-def quarter_of(full, corner=CORNER):
+def quarter_of(full, corner=None):
     """The quarter car of one corner of a full or half car.
 
     Parameters
     ----------
     full : vehicle.Vehicle
-    corner : str
+    corner : str, optional
+        Default: :data:`CORNER` on a full car, the front corner on a half car.
 
     Returns
     -------
@@ -53,7 +55,12 @@ def quarter_of(full, corner=CORNER):
         body's mass on that wheel, ms b / (n (a + b)) at a front wheel and ms a / (n (a + b))
         at a rear one, n the wheels on the axle (kg).
     """
-    c = next(k for k in full.corners if k.name == corner)
+    names = [k.name for k in full.corners]
+    corner = corner or (CORNER if CORNER in names else names[0])
+    if corner not in names:
+        raise IsdrefError(f"{full.name} has no corner {corner!r}; its corners: "
+                          f"{', '.join(names)}")
+    c = full.corners[names.index(corner)]
     axle = sum(k.rear == c.rear for k in full.corners)
     ms = full.ms * (full.a if c.rear else full.b) / (axle * full.wheelbase)
     wheel = vehicle.Corner("Q", 0.0, 0.0, c.mu, c.kt, c.layout, c.values, 0, False)
@@ -145,8 +152,11 @@ def verdict(rows):
     for name in dict.fromkeys(r["car"] for r in rows):
         word, g, h, what, speed, ratio = _car_verdict([r for r in rows if r["car"] == name])
         words.append(word)
+        interval = f"[{g - h:.1f}, {g + h:.1f}]" if h > 0 else "(one seed: no interval)"
+        undecided = " -- its interval reaches below 0: not decided at these seeds" \
+            if h > 0 and not g - h > 0 else ""
         parts.append(f"on {name} they {word} (smallest improvement: {what}, {g:.1f} % "
-                     f"[{g - h:.1f}, {g + h:.1f}] at {speed:g} m/s; the smallest ratio to its "
+                     f"{interval} at {speed:g} m/s{undecided}; the smallest ratio to its "
                      f"quarter car's like improvement {ratio:.2f})")
     word = min(words, key=WORDS.index)
     text = (f"the quarter-car gains {word}: " + "; ".join(parts) + " (criterion: every "

@@ -389,8 +389,10 @@ def inerter_study(cases=None, frictions=FRICTIONS, dampings=INERTER_DAMPINGS, se
         cases = [(k, k, None, "pdd") for k in ("S1", "S2", "S3", "S4")] + \
                 [("topology best", *TOPOLOGY_BEST, "passive")]
     for name, values in (("frictions", frictions), ("dampings", dampings)):
-        if not all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in values):
-            raise IsdrefError(f"{name} must be positive finite numbers, got {list(values)!r}")
+        if not (len(values) and all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0
+                                    for v in values)):
+            raise IsdrefError(f"{name} must be one or more positive finite numbers, got "
+                              f"{list(values)!r}", param=name)
     rows, ideal, onset, notes, settings = [], {}, {}, [], {}
 
     def run(lay, values, law, friction=0.0):

@@ -1539,6 +1539,19 @@ def _sec_standard(res, tables):
                          "value ('-': not in that layout; blank in the CSV).", std),))
 
 
+def _tire_sentence(rows):
+    """Whether S4-PDD's tire-load change (J3) on the quarter cars carries over to every
+    corner of the full cars, at every speed: one sentence from the rows."""
+    quarter = [r["change_pct"]["quarter"]["J3"] for r in rows]
+    corners = [v["J3"] for r in rows for v in r["change_pct"]["corners"].values()]
+    if all(q < 0 for q in quarter) and all(c < 0 for c in corners):
+        return (f"The tire-load penalty of S4-PDD the quarter cars show (J3 {max(quarter):.1f} "
+                f"to {min(quarter):.1f} %) carries over to every corner ({max(corners):.1f} to "
+                f"{min(corners):.1f} %).")
+    return (f"S4-PDD's tire-load change (J3) is {min(quarter):.1f} to {max(quarter):.1f} % on "
+            f"the quarter cars and {min(corners):.1f} to {max(corners):.1f} % at the corners.")
+
+
 def _sec_vehicle(res, tables):
     """The Full-vehicle study (:mod:`isdref.fullvehicle`)."""
     rows = res["full_vehicle"]
@@ -1578,8 +1591,8 @@ def _sec_vehicle(res, tables):
         f"**Verdict: {res['full_vehicle_verdict']['text']}.** At {at:g} m/s "
         f"({_ref('tab-vehicle_corners')}, {_ref('tab-vehicle_body')}) and over "
         f"{min(r['speed'] for r in rows):g}-{max(r['speed'] for r in rows):g} m/s "
-        f"({_ref('fig-full_vehicle')}, {_ref('tab-vehicle_sweep')}). The tire-load penalty of "
-        f"S4-PDD the quarter car shows (J3) carries over to every corner.\n\n"
+        f"({_ref('fig-full_vehicle')}, {_ref('tab-vehicle_sweep')}). {_tire_sentence(rows)}"
+        f"\n\n"
         f"Engines ({_ref('tab-vehicle_crosscheck')}): MuJoCo's full-car model "
         f"(mjmodels/vehicles/, generated from the same description; body on heave, pitch and "
         f"roll joints with exact kinematics, struts on fixed tendons with flywheel-rack "

@@ -1354,8 +1354,9 @@ def plot(fig, res):
         on = [r for r in res["networks"] if r["stage"] == "linear" and r["feasible"]]
         active = sum(abs(r["J3"] / lim["J3"] - 1) <= 1e-3 for r in on)
         if on:
-            ax_front.set_title(f"{active} of {len(on)} exact optima on the J3 bound: "
-                               "it decides J1 (see the trade-off)", fontsize=8)
+            ax_front.set_title(f"{active} of {len(on)} exact optima on the J3 bound"
+                               + (": it decides J1 (see the trade-off)" if 2 * active > len(on)
+                                  else ""), fontsize=8)
     ax_front.set_xlabel("dynamic tire load J3 (N)")
     ax_front.set_ylabel("body acceleration J1 (m/s$^2$)")
     ax_size.set_title(f"for scale: S0 (Table 2 values, exact) J1 = {res['s0_exact'][0]:.4g} "

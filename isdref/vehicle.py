@@ -47,7 +47,6 @@ from .errors import IsdrefError
 
 G = 9.80665                  # m/s^2, standard gravity (the static tyre load of lift-off)
 OUTPUTS = ("body_acc", "travel", "tire_load")
-OUTPUT_UNITS = {"body_acc": "m/s^2", "travel": "m", "tire_load": "N"}
 
 
 class Row(IntEnum):
@@ -83,7 +82,7 @@ class Corner:
     Attributes
     ----------
     name : str
-        'F', 'R' or 'FL', 'FR', 'RL', 'RR'.
+        'Q' (a quarter car), 'F', 'R' or 'FL', 'FR', 'RL', 'RR'.
     x, y : float
         Position from the centre of gravity, m (x forward, y left).
     mu : float
@@ -112,12 +111,12 @@ class Corner:
 
 @dataclass(frozen=True)
 class Vehicle:
-    """A half or full car (see the module docstring).
+    """A quarter, half or full car (see the module docstring).
 
     Attributes
     ----------
     name, kind : str
-        Registry name; 'half' or 'full'.
+        Registry name; 'quarter', 'half' or 'full'.
     ms, Ix, Iy : float
         Sprung mass (kg), roll and pitch inertia (kg m^2; Ix unused for a half car).
     a, b : float
@@ -162,7 +161,8 @@ class Vehicle:
 
     @property
     def coords(self):
-        """Body coordinates: z (m), theta (rad) and, for a full car, phi (rad)."""
+        """Body coordinates: z (m), theta (rad) and, for a full car, phi (rad); a quarter
+        car's z_s (m)."""
         return COORDS[self.kind]
 
     def with_strut(self, expression=None, values=None, controlled=None):

@@ -97,6 +97,18 @@ def layout(vehicle, dt=TIMESTEP):
     model = vehicle if isinstance(vehicle, vehicle_mod.VehicleModel) else \
         vehicle_mod.build(vehicle)
     v = model.vehicle
+    nc = len(v.corners)
+    direct = sorted({e.element.name for e in model.edges if e.element.kind == "inerter"
+                     and {e.i, e.j} in [{i, nc + i} for i in range(nc)]})
+    if direct:
+        # a known defect, measured and not yet understood: with an inerter straight from the
+        # body point to the wheel this model's J2 and J3 differ from the compiled engine's
+        # and the quarter car's MuJoCo model by 4 % (S1, one corner, 3 s); struts whose
+        # inerters sit behind a junction agree to 1e-12
+        raise IsdrefError(f"vehicle {v.name}: the vehicles' MuJoCo model does not yet model "
+                          f"an inerter straight from the body to the wheel ({', '.join(direct)}"
+                          f" in {v.corners[0].layout.expression!r}: J2 and J3 4 % off on S1); "
+                          "run it in the compiled engine, or a quarter car in isdref simulate")
     if v.kind == "full" and v.Ix > 2.0 * v.Iy:
         raise IsdrefError(f"vehicle {v.name}: the MJCF body needs Ix <= 2 Iy (its yaw inertia "
                           f"is Iy), got Ix {v.Ix:g}, Iy {v.Iy:g}")

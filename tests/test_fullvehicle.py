@@ -75,3 +75,16 @@ def test_the_study_runs_each_car_and_its_quarter_car_on_shared_seeds():
                 / np.array(q["S0"]["iso2631"]["seat_wk"]["rms"]["values"]))
     assert r["change_pct"]["quarter"]["W_k"] == pytest.approx(ch.mean())
     assert r["change_ci95"]["quarter"]["W_k"] > 0
+
+
+def test_a_half_cars_quarter_car_and_a_corner_it_does_not_have():
+    half = vehicle.load("wang2024_half")
+    assert fullvehicle.quarter_of(half).ms == pytest.approx(320.0)        # its front corner
+    with pytest.raises(fullvehicle.IsdrefError, match="has no corner 'FL'"):
+        fullvehicle.quarter_of(half, "FL")
+
+
+def test_the_verdict_says_when_an_interval_leaves_it_undecided():
+    row = _row("A", 18.0, 8.0, 20.0, 10.0)
+    row["change_ci95"]["iso2631"]["seat_wk"]["rms"] = 9.0          # 8 % +- 9 %
+    assert "not decided at these seeds" in fullvehicle.verdict([row])[1]

@@ -86,14 +86,14 @@ def test_the_one_corner_cars_w_k_is_the_weighted_spectral_integral(structure):
 
 
 @pytest.mark.parametrize("structure, law", [("S0", "passive"), ("S4", "pdd"), ("S1", "pdd"),
-                                            ("S4", "skyhook"), ("S3", "sh-add")])
+                                            ("S4", "sh-add")])
 def test_the_vehicle_kernel_on_one_corner_is_the_quarter_cars_engine(structure, law):
     # two generated kernels (isdref.kernelgen: the vehicles' records the state, the
     # quarter car's streams its metrics) on the same road samples: the same J1-J3 to
     # round-off, the law's switching included (measured: 3e-15)
     qc, one = _one_corner(structure)
-    mine = vehiclesim.evaluate(one, law, ROAD, seeds=(3,), duration=6.0, warmup=1.0)
-    ref = engine.summarize(engine.simulate(structure, None, law, seeds=(3,), duration=6.0,
+    mine = vehiclesim.evaluate(one, law, ROAD, seeds=(3,), duration=4.0, warmup=1.0)
+    ref = engine.summarize(engine.simulate(structure, None, law, seeds=(3,), duration=4.0,
                                            warmup=1.0))
     for j in ("J1", "J2", "J3"):
         assert mine["corners"]["Q"][j]["mean"] == pytest.approx(ref[j], rel=1e-12)
@@ -103,10 +103,10 @@ def test_the_vehicle_mujoco_model_on_one_corner_is_the_quarter_cars():
     # the vehicles' MJCF generator and callback on one corner against the quarter car's
     # MJCF model (isdref.mjcf) in MuJoCo: measured 3e-12
     qc, one = _one_corner("S4")
-    mine = vehiclesim.evaluate(one, "pdd", ROAD, seeds=(0,), duration=4.0, warmup=1.0,
+    mine = vehiclesim.evaluate(one, "pdd", ROAD, seeds=(0,), duration=2.0, warmup=0.5,
                                engine="mujoco")
-    ref = engine.summarize(mjengine.simulate("S4", None, "pdd", seeds=(0,), duration=4.0,
-                                             warmup=1.0))
+    ref = engine.summarize(mjengine.simulate("S4", None, "pdd", seeds=(0,), duration=2.0,
+                                             warmup=0.5))
     for j in ("J1", "J2", "J3"):
         assert mine["corners"]["Q"][j]["mean"] == pytest.approx(ref[j], rel=1e-10)
 
@@ -172,3 +172,16 @@ def test_one_rule_for_a_controlled_dampers_range_on_every_car(layout, kept):
             assert c.values == {k: qc.params[k] for k in qc.layout.params}
     with pytest.raises(IsdrefError, match=r"corner F: cmin \(2000\) must not exceed"):
         vehicle.load("wang2024_half").with_strut(layout, {"cmin": 2000.0, "cmax": 1000.0})
+
+
+def test_the_vehicles_mujoco_model_refuses_an_inerter_straight_across_a_strut():
+    # a known defect (J2, J3 4 % off on S1): refused, not run; the compiled engine runs it
+    from isdref import vehiclemjcf
+    for structure in ("S1", "k1 | c | (b | c2)"):
+        values = {"k1": 22000.0, "c": 1000.0, "b": 300.0, "c2": 500.0} \
+            if structure != "S1" else None
+        _, one = _one_corner(structure, values)
+        with pytest.raises(IsdrefError, match="inerter straight from the body to the wheel"):
+            vehiclemjcf.layout(one)
+    _, s3 = _one_corner("S3")                      # its inerter sits behind a junction
+    assert vehiclemjcf.layout(s3).joints

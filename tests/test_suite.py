@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 TESTS = Path(__file__).resolve().parent
 ROOT = TESTS.parent
 
@@ -59,15 +61,19 @@ def test_every_module_imports_only_from_the_layers_below_it():
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-2000:]
 
 
-def test_the_layers_contract_fails_on_a_cycle(tmp_path):
-    # the engine <-> kernelgen cycle of issue 19, planted in a copy of the package
+@pytest.mark.parametrize("module, planted, broken", [
+    ("kernelgen", "from .engine import BLOW_UP", "isdref.kernelgen -> isdref.engine"),
+    ("mjengine", "from .vehiclesim import evaluate", "no import cycle between its modules "
+                                                     "BROKEN")])
+def test_the_import_contracts_fail_on_a_cycle(tmp_path, module, planted, broken):
+    # the engine <-> kernelgen cycle of issue 19 (across layers), and a cycle between two
+    # modules of one layer, planted in a copy of the package
     shutil.copytree(ROOT / "isdref", tmp_path / "isdref",
                     ignore=shutil.ignore_patterns("__pycache__", "data"))
     shutil.copy(ROOT / "pyproject.toml", tmp_path)
     (tmp_path / "isdref" / "data").mkdir()
     (tmp_path / "isdref" / "data" / "__init__.py").write_text("")
-    gen = tmp_path / "isdref" / "kernelgen.py"
-    gen.write_text(gen.read_text() + "\n\ndef _planted():\n    from .engine import BLOW_UP\n"
-                   "    return BLOW_UP\n")
+    path = tmp_path / "isdref" / f"{module}.py"
+    path.write_text(path.read_text() + f"\n\ndef _planted():\n    {planted}\n")
     out = _lint_imports(tmp_path)
-    assert out.returncode == 1 and "isdref.kernelgen -> isdref.engine" in out.stdout
+    assert out.returncode == 1 and broken in out.stdout

@@ -14,10 +14,11 @@ $(BIN)/.installed: pyproject.toml
 report: $(BIN)/.installed       ## the main job: the validation report in ./report
 	$(BIN)/isdref report --out report
 
-# -n: one pytest-xdist worker per core (at most 4), sharing the session's caches (conftest.py)
+# -n: one pytest-xdist worker per core (at most 4), sharing the session's caches (conftest.py);
+# --dist loadgroup: the tests of one xdist_group share a worker (tests/conftest.py)
 test: $(BIN)/.installed         ## the default test run (< 10 min)
 	bash .ci/system-deps
-	$(BIN)/python -m pytest -q -n auto --maxprocesses 4
+	$(BIN)/python -m pytest -q -n auto --maxprocesses 4 --dist loadgroup
 
 docs: $(BIN)/.installed         ## the documentation in docs/_build/html (warnings are errors)
 	MPLBACKEND=Agg MUJOCO_GL=osmesa $(BIN)/sphinx-build -W --keep-going -b html docs docs/_build/html

@@ -19,6 +19,24 @@ def table2_result():
     return table2.evaluate(seeds=8, duration=50.0)
 
 
+# Every test that reads the session's smoke report runs on one pytest-xdist worker
+# (`--dist loadgroup`, Makefile), so the report is written once per session, not once
+# per worker: about 100 s of CPU on a cold cache.
+SMOKE_GROUP = "smoke_report"
+
+
+def pytest_collection_modifyitems(items):
+    for item in items:
+        if "smoke_report" in item.fixturenames or "ISDREF_REPORT" in _example_text(item):
+            item.add_marker(pytest.mark.xdist_group(SMOKE_GROUP))
+
+
+def _example_text(item):
+    """The source of a gallery example a test runs (test_examples.py), else ''."""
+    path = getattr(item, "callspec", None) and item.callspec.params.get("path")
+    return path.read_text() if hasattr(path, "read_text") else ""
+
+
 @pytest.fixture(scope="session")
 def smoke_report(tmp_path_factory):
     """A smoke-profile report (the machinery; its statistics mean nothing), with its PDF

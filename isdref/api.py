@@ -403,7 +403,8 @@ def passive_limit(degree: int = 2, vehicle: str | None = None, road: Road | None
     road : Road, optional
         Default: the paper's grade C road at 20 m/s (eq. 14).
     constraints : {'paper', 'none'}
-        Eq. 23's J2 <= fd/3 and J3 <= G/3 (as printed), or J1 alone.
+        Eq. 23's J2 <= fd/3 and J3 <= G/3 (under :data:`isdref.paper.DEFAULT_READING`), or
+        J1 alone.
     starts, seed : int
         Random starts per family of admittances and their seed.
 
@@ -416,8 +417,8 @@ def passive_limit(degree: int = 2, vehicle: str | None = None, road: Road | None
     --------
     >>> import isdref
     >>> b = isdref.passive_limit(1, starts=2)
-    >>> round(b.J1, 4)                        # the Maxwell strut k2 + c2, unbounded
-    1.6013
+    >>> round(b.J1, 4)                        # the series damper-inerter c2 + b1
+    1.4003
     """
     from . import passivebound
     if constraints not in ("paper", "none"):

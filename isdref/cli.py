@@ -641,10 +641,26 @@ def _cmd_table2(args):
         print("\n".join(table2.format_text(res)))
 
 
+def _add_reading_arg(p, scope=""):
+    """--reading: eq. 23's reading (paper.READINGS), one default for every command."""
+    p.add_argument("--reading", choices=paper.READINGS, default=None,
+                   help=f"{scope}eq. 23's J1 and J3 bounds scaled by S0's on the same roads "
+                        "(relative: the paper's margins on isdref's road, under which the "
+                        "paper's problem is feasible here) or as printed, J1 <= 1.607 m/s^2 "
+                        f"and J3 <= 1216.7 N (absolute) ({paper.DEFAULT_READING})")
+
+
+def _reading(args):
+    return args.reading or paper.DEFAULT_READING
+
+
 def _cmd_optimize(args):
     layout = _layout(args)
     objective = args.objective or ("pdd" if layout.group == "wang2024" and layout.semi_active
                                    and args.network is None else "h2")
+    if args.reading and not (objective == "pdd" or args.constraints == "paper"):
+        raise IsdrefError("--reading reads eq. 23's bounds: it needs --objective pdd or "
+                          "--constraints paper")
     if objective == "h2":
         return _optimize_h2(args, layout)
     for flag in ("free", "bounds", "minimize", "constraints"):
@@ -665,7 +681,7 @@ def _optimize_pdd(args, name):
     from . import engine, mjengine
     from . import optimize
     problem = optimize.DesignProblem(name, tuple(range(args.seeds)), args.duration,
-                                     args.dt, args.k1_range, args.tire_constraint, _road(args))
+                                     args.dt, args.k1_range, _reading(args), _road(args))
     res = optimize.optimize(problem, args.algorithm, args.budget, args.seed)
     fresh = tuple(range(1000, 1000 + args.check_seeds))
     J = engine.simulate(name, res["params"], "pdd", fresh, 100.0, args.dt, problem.road).J[0]
@@ -703,9 +719,10 @@ def _optimize_h2(args, layout):
             raise IsdrefError(f"--bounds {item!r}: LOW and HIGH must be numbers") from None
     res = design.optimize_h2(layout, free, bounds, args.minimize or "J1", _parse_set(args.set),
                              _road(args), args.constraints or "none", _vehicle(args),
-                             seed=args.seed)
+                             seed=args.seed, reading=_reading(args))
     out = {"objective": "h2", "minimize": res.objective, "expression": layout.expression,
-           **res.to_dict(), "road": _road(args).to_dict()}
+           **res.to_dict(), "road": _road(args).to_dict(),
+           "reading": _reading(args) if args.constraints == "paper" else None}
     if not res.stationary:
         from .linear import STATIONARY_DAMPING
         _warn([f"the optimum's least-damped mode has a damping ratio of "
@@ -719,8 +736,12 @@ def _optimize_h2(args, layout):
           f"{res.starts} starts)")
     print("  " + ", ".join(f"{k} = {res.params[k]:.6g}" for k in res.free))
     print(f"  J1 {res.J1:.6g} m/s^2, J2 {res.J2:.6g} m, J3 {res.J3:.6g} N; feasible: "
-          f"{res.feasible}; active: {', '.join(res.active_constraints) or 'none'}; "
+          f"{res.feasible}; active: "
+          f"{', '.join(res.active_constraints + res.active_bounds) or 'none'}; "
           f"stationary: {res.stationary}")
+    if res.limits:
+        print("  bounds: " + ", ".join(f"{k} <= {v:.6g}" for k, v in res.limits.items())
+              + (f" (eq. 23, {out['reading']} reading)" if out["reading"] else ""))
 
 
 def _print_optimize(res):
@@ -733,8 +754,8 @@ def _print_optimize(res):
     for i, (k, u) in enumerate((("J1", "m/s^2"), ("J2", "m"), ("J3", "N"))):
         print(f"  {k} {res[k]:.5g} {u} (bound {lim[i]:.5g}); fresh seeds: "
               f"{res['reevaluation'][k]:.5g}; MuJoCo: {res['mujoco'][k]:.5g}")
-    print(f"  feasible: {res['feasible']}; active constraints: "
-          f"{', '.join(res['active_constraints']) or 'none'}")
+    print(f"  feasible: {res['feasible']} (eq. 23, {res['reading']} reading); active "
+          f"bounds: {', '.join(res['active_constraints'] + res['active_bounds']) or 'none'}")
 
 
 def _cmd_topology(args):
@@ -749,7 +770,7 @@ def _cmd_topology(args):
                           f"the series-parallel ones of {args.max_elements}")
     settings = topology.Settings(
         args.max_elements, args.max_inerters, args.max_dampers, args.max_springs,
-        args.reading, args.fix_c, args.starts, args.seed, args.top,
+        _reading(args), args.fix_c, args.starts, args.seed, args.top,
         tuple(range(args.seeds)), args.duration, args.dt, args.budget, args.band_seeds,
         args.force, road=_road(args), constrained=args.constraints == "paper",
         bound_starts=args.bound_starts, vehicle=_vehicle(args) or registry.DEFAULT_VEHICLE,
@@ -786,12 +807,15 @@ def _cmd_bound(args):
     from . import passivebound, topology
     vehicle = _vehicle(args) or registry.DEFAULT_VEHICLE
     road = _road(args)
-    problem = passivebound.default_problem(vehicle, road, args.reading)
+    problem = passivebound.default_problem(vehicle, road, _reading(args))
     limits = problem.limits if args.constraints == "paper" else {}
     problem = passivebound.Problem(vehicle, road, limits, args.k1 or problem.k1_bounds,
                                    args.c or problem.c_bounds)
     res = passivebound.bound(args.degree, problem, args.starts, args.seed)
     out, lines = res.to_dict(), res.to_text()
+    out["reading"] = _reading(args) if limits else None
+    if limits:
+        lines.insert(2, f"  (eq. 23's bounds under the {out['reading']} reading)")
     if args.realize or args.crosscheck:
         syn = passivebound.synthesize(res, args.realize or 4, seed=args.seed)
         out["realization"] = syn and syn.to_dict()
@@ -1032,10 +1056,7 @@ def make_parser():
     _add_pdd_args(p, "optimizer seed", "objective evaluations")
     p.add_argument("--k1-range", choices=paper.K1_READINGS, default="constraint_line",
                    help="pdd: k1 bounds [10000, 25000] (constraint_line) or [15000, 25000] (prose)")
-    p.add_argument("--tire-constraint", choices=paper.TIRE_READINGS, default="relative",
-                   help="pdd: J1 and J3 bounds scaled by S0's on the same roads (relative, the "
-                        "reading under which the paper's problem is feasible here) or as "
-                        "printed, J3 <= 1216.7 N (absolute)")
+    _add_reading_arg(p, "pdd, and h2 with --constraints paper: ")
     p.add_argument("--check-seeds", type=_positive_int, default=8,
                    help="pdd: fresh road seeds for re-evaluating the optimum (8)")
     p.set_defaults(func=_cmd_optimize)
@@ -1051,9 +1072,7 @@ def make_parser():
                    help="linear: exact optimum of every network; pdd: also re-optimize the "
                         "best --top with PDD and cross-check the best 3 in MuJoCo (linear)")
     p.add_argument("--top", type=_positive_int, default=10, help="pdd: networks re-optimized (10)")
-    p.add_argument("--reading", choices=("absolute", "relative"), default="absolute",
-                   help="J3 <= G/3 = 1216.7 N as printed (absolute), or scaled by the exact S0 "
-                        "J3 over the paper's S0 row (relative) (absolute)")
+    _add_reading_arg(p)
     p.add_argument("--fix-c", type=_finite_nonneg, metavar="C",
                    help="keep c at C N s/m in the exact stage (default: optimize it)")
     p.add_argument("--starts", type=_positive_int, default=4,
@@ -1095,8 +1114,7 @@ def make_parser():
     _add_road_args(p)
     p.add_argument("--constraints", choices=("paper", "none"), default="paper",
                    help="eq. 23's J2 <= fd/3 and J3 <= G/3, or J1 alone (paper)")
-    p.add_argument("--reading", choices=("absolute", "relative"), default="absolute",
-                   help="the J3 bound as in isdref topology (absolute)")
+    _add_reading_arg(p)
     p.add_argument("--k1", type=_span, metavar="LOW:HIGH",
                    help="bounds of k1 in N/m (eq. 24: 10000:25000)")
     p.add_argument("--c", type=_span, metavar="LOW:HIGH",

@@ -64,6 +64,9 @@ class DesignResult:
         approaches (False: it is the exact value of a car that rings for ever).
     min_damping_ratio : float
         Of the modes that reach the outputs, at the optimum.
+    active_bounds : list of str
+        The free parameters' bounds the optimum rests on (within 1e-6 relative), as
+        ``'k1 >= 10000'`` or ``'k2 <= 10000'`` (SI units).
     """
 
     params: dict
@@ -82,6 +85,7 @@ class DesignResult:
     limits: dict = field(default_factory=dict)
     stationary: bool = True
     min_damping_ratio: float = math.nan
+    active_bounds: list = field(default_factory=list)
 
     def to_dict(self):
         """Plain data (JSON-serializable)."""
@@ -168,7 +172,7 @@ def _starts(lower, upper, x0, n, rng, usable):
 
 def optimize_h2(layout, free, bounds=None, minimize_what="J1", values=None, road=None,
                 constraints="none", vehicle=None, starts=6, seed=0, gtol=1e-11,
-                start_bounds=None, start_points=()):
+                start_bounds=None, start_points=(), reading=paper.DEFAULT_READING):
     """Minimize an exact stationary RMS over the free parameters of a strut.
 
     Parameters
@@ -185,8 +189,9 @@ def optimize_h2(layout, free, bounds=None, minimize_what="J1", values=None, road
         Values of the other parameters.
     road : road.Road, optional
     constraints : {'none', 'paper'} or dict
-        'paper': J2 <= fd/3 and J3 <= G/3 (eq. 23, printed bounds); a dict
-        ``{'J2': bound, 'J3': bound}`` gives the bounds (SI units).
+        'paper': J2 <= fd/3 and J3 <= G/3 (eq. 23 under `reading`,
+        :func:`eq23_bounds`); a dict ``{'J2': bound, 'J3': bound}`` gives the bounds (SI
+        units).
     vehicle : str, optional
     starts : int
         Number of starting points (the layout's values, then seeded random).
@@ -202,6 +207,8 @@ def optimize_h2(layout, free, bounds=None, minimize_what="J1", values=None, road
         Further starts ``{name: value}`` of the free parameters (clipped to the
         bounds), tried after the layout's point and before the random ones; they
         do not count in `starts`.
+    reading : {'relative', 'absolute'}
+        Eq. 23's reading with ``constraints='paper'`` (:data:`isdref.paper.DEFAULT_READING`).
 
     Returns
     -------
@@ -240,9 +247,11 @@ def optimize_h2(layout, free, bounds=None, minimize_what="J1", values=None, road
         # and every design step would perturb that absent element: start from its bounds
         car0 = quartercar.build(lay, {**(values or {}), **dict(zip(free, np.clip(
             x0, lower, upper).tolist()))}, vehicle)
+    if reading not in paper.READINGS:
+        raise IsdrefError(f"reading must be one of {', '.join(paper.READINGS)}", param="reading")
     i_obj = OBJECTIVES.index(minimize_what)
     limits = dict(constraints) if isinstance(constraints, dict) else (
-        _limits() if constraints == "paper" else {})
+        eq23_bounds(reading, road) if constraints == "paper" else {})
     for name, lim in limits.items():
         if name not in OBJECTIVES or not (math.isfinite(lim) and lim > 0):
             raise IsdrefError(f"constraint {name} <= {lim!r}: not an RMS J1-J3 with a positive "
@@ -335,7 +344,22 @@ def optimize_h2(layout, free, bounds=None, minimize_what="J1", values=None, road
     return DesignResult(params, float(J[0]), float(J[1]), float(J[2]), feasible, active,
                         minimize_what, free, starts + len(usable), obj.n_evals,
                         time.perf_counter() - t, converged, str(r.message), limits,
-                        m.stationary, m.min_damping_ratio)
+                        m.stationary, m.min_damping_ratio,
+                        active_bounds(free, theta, lower, upper))
+
+
+def active_bounds(names, values, lower, upper, rtol=1e-6):
+    """The element bounds that values rest on (within `rtol`), as ``'k1 >= 10000'``,
+    ``'k2 <= 10000'`` or, on the floor of an element bounded below by 0 (``MIN_FRACTION``
+    of its upper bound), ``'b1 -> 0'`` (the element is absent): an element bound decides
+    an optimum as a bound on J does (SI units)."""
+    out = []
+    for name, v, lo, hi in zip(names, values, lower, upper):
+        if v <= lo * (1 + rtol):
+            out.append(f"{name} -> 0" if lo == MIN_FRACTION * hi else f"{name} >= {lo:.5g}")
+        elif v >= hi * (1 - rtol):
+            out.append(f"{name} <= {hi:.5g}")
+    return out
 
 
 def _check_free(lay, free):
@@ -390,7 +414,10 @@ def _start_bounds(free, lower, upper, given):
     return lo, hi
 
 
-def _limits():
-    """The paper's J2 and J3 bounds (eq. 23, printed values)."""
-    lim = paper.eq23_limits("absolute")
+def eq23_bounds(reading, road):
+    """Eq. 23's J2 <= fd/3 and J3 <= G/3 on `road`, ``{'J2': m, 'J3': N}``: under the
+    'absolute' reading the paper's numbers, under the 'relative' one scaled by the paper's
+    S0 (:func:`isdref.paper.eq23_limits`) against S0's exact RMS on this road (the exact
+    stages' problem: design, topology search, passive limit)."""
+    lim = paper.eq23_limits(reading, linear.s0_exact(road) if reading == "relative" else None)
     return {"J2": lim["J2"], "J3": lim["J3"]}

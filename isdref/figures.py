@@ -88,7 +88,7 @@ def fig4_data(n_cmax=21, n_cmin=11, seeds=4, duration=100.0, dt=1e-3, road=None)
     return {"cmax": cmax, "cmin": cmin, "J": J, "star": (p["cmax"], p["cmin"]),
             "seeds": seeds, "duration": duration, "s0": s0,
             "limits": {r: {k: float(v) for k, v in paper.eq23_limits(r, s0).items()}
-                       for r in paper.TIRE_READINGS}}
+                       for r in paper.READINGS}}
 
 
 def fig4_feasible(d, reading):

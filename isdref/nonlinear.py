@@ -695,7 +695,8 @@ def _tune(structure, law, grid, alphas, tune, duration, dt, road, warmup, tau, b
 
 
 def tuned_study(taus=TAUS, laws=None, structure="S4", seeds=4, duration=50.0, dt=1e-3,
-                road=None, warmup=5.0, cmins=TUNE_CMIN, cmaxs=TUNE_CMAX, alphas=TUNE_ALPHA):
+                road=None, warmup=5.0, cmins=TUNE_CMIN, cmaxs=TUNE_CMAX, alphas=TUNE_ALPHA,
+                reading=None):
     """Every law tuned for its own damping range (SH-ADD also for its cross-over frequency)
     under the same constraints at each damper lag, then compared on fresh roads (the
     baselines are not given PDD's cmin/cmax).
@@ -703,7 +704,7 @@ def tuned_study(taus=TAUS, laws=None, structure="S4", seeds=4, duration=50.0, dt
     At each lag, each law's (cmin, cmax) is the point of the grid ``cmins x cmaxs``
     (cmin <= cmax, within eq. 24's [0, 10000] N s/m), or the layout's own range (Table 2's
     for S4), for SH-ADD times `alphas`, with the
-    least pooled J1 among those meeting eq. 23 under the relative reading
+    least pooled J1 among those meeting eq. 23 under `reading`
     (:func:`isdref.paper.eq23_limits`, S0 on the same roads) on seeds 0 .. seeds - 1; the
     laws are then run on seeds seeds .. 2 seeds - 1, so that the selection does not
     flatter the winner.
@@ -724,6 +725,8 @@ def tuned_study(taus=TAUS, laws=None, structure="S4", seeds=4, duration=50.0, dt
         The grid, N s/m.
     alphas : sequence of float
         SH-ADD's cross-over frequencies tried, rad/s.
+    reading : {'relative', 'absolute'}, optional
+        Eq. 23's reading (default :data:`isdref.paper.DEFAULT_READING`).
 
     Returns
     -------
@@ -744,7 +747,8 @@ def tuned_study(taus=TAUS, laws=None, structure="S4", seeds=4, duration=50.0, dt
         raise IsdrefError(f"SH-ADD's cross-overs must be positive finite rad/s, got {alphas!r}")
     notes = []
     s0_tune = engine.simulate("S0", None, "passive", tune, duration, dt, road, warmup)
-    lim = paper.eq23_limits("relative", _pooled(s0_tune)[0])
+    reading = reading or paper.DEFAULT_READING
+    lim = paper.eq23_limits(reading, _pooled(s0_tune)[0])
     bound = np.array([lim["J1"], lim["J2"], lim["J3"]])
     s0 = engine.simulate("S0", None, "passive", fresh, duration, dt, road, warmup)
     passive_j1 = s0.J[0, :, 0]
@@ -775,6 +779,6 @@ def tuned_study(taus=TAUS, laws=None, structure="S4", seeds=4, duration=50.0, dt
                              "cmaxs": [float(v) for v in cmaxs],
                              "alphas": [float(a) for a in alphas], "tuning_seeds": tune,
                              "seeds": fresh, "duration": duration, "dt": dt, "warmup": warmup,
-                             "road": road.describe(), "limits": lim,
+                             "road": road.describe(), "limits": lim, "reading": reading,
                              "passive_J1": list(ci95(passive_j1)),
                              "warnings": list(dict.fromkeys(notes))})

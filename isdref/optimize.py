@@ -30,13 +30,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import differential_evolution
 
-from . import engine, networks, paper, registry
+from . import design, engine, networks, paper, registry
 from .errors import IsdrefError, NumericalError
 from .road import Road
 
 MU = 10.0                      # m/s^2 per unit of relative constraint violation
 REFUSED = 1e9                  # f of a design the engine refuses to step (RK4 bounds): never kept
-TIRE_READINGS = paper.TIRE_READINGS
 
 
 @dataclass
@@ -202,12 +201,13 @@ class DesignProblem:
         Simulated time and step in s.
     k1_reading : {'constraint_line', 'prose'}
         Which k1 range of the paper (see :func:`isdref.paper.bounds`).
-    tire_reading : {'relative', 'absolute'}
-        J3 <= (G/3 / J3_S0,paper) * J3_S0 on the same roads, with the same scaling
-        applied to Jpass (J1 <= (Jpass / J1_S0,paper) * J1_S0) -- the default: on
-        this road the paper's S0 row is 14 % below the exact RMS, and only this
-        reading leaves the paper's problem a feasible solution -- or J3 <= G/3 as
-        printed ('absolute': on this road the best design then sits on J1 = Jpass).
+    reading : {'relative', 'absolute'}
+        Eq. 23's reading (:data:`isdref.paper.DEFAULT_READING`, the one every study
+        takes): J3 <= (G/3 / J3_S0,paper) * J3_S0 on the same roads, with the same
+        scaling applied to Jpass (J1 <= (Jpass / J1_S0,paper) * J1_S0) -- on this road
+        the paper's S0 row is 14 % below the exact RMS, and only this reading leaves the
+        paper's problem a feasible solution -- or J3 <= G/3 as printed ('absolute': on
+        this road the best design then sits on J1 = Jpass).
     road : road.Road, optional
     free : sequence of str, optional
         Design variables of any strut expression whose controlled damper is ``c``
@@ -222,7 +222,7 @@ class DesignProblem:
     duration: float = 50.0
     dt: float = 1e-3
     k1_reading: str = "constraint_line"
-    tire_reading: str = "relative"
+    reading: str = paper.DEFAULT_READING
     road: Road | None = None
     free: tuple | None = None
     bounds: dict | None = None
@@ -248,8 +248,9 @@ class DesignProblem:
         self.layout = lay
         if self.k1_reading not in paper.K1_READINGS:
             raise IsdrefError(f"k1 reading must be one of {paper.K1_READINGS}")
-        if self.tire_reading not in TIRE_READINGS:
-            raise IsdrefError(f"tire-load reading must be one of {TIRE_READINGS}")
+        if self.reading not in paper.READINGS:
+            raise IsdrefError(f"reading must be one of {', '.join(paper.READINGS)}",
+                              param="reading")
         self.road = self.road or Road()
         self.names = self.free
         b = {**paper.bounds(self.k1_reading), **(self.bounds or {})}
@@ -263,8 +264,8 @@ class DesignProblem:
 
     def _limits(self):
         """Bounds of J1, J2, J3 (eq. 23) under the chosen reading."""
-        s0 = self.simulate_s0() if self.tire_reading == "relative" else None
-        lim = paper.eq23_limits(self.tire_reading, s0)
+        s0 = self.simulate_s0() if self.reading == "relative" else None
+        lim = paper.eq23_limits(self.reading, s0)
         return np.array([lim["J1"], lim["J2"], lim["J3"]])
 
     def simulate_s0(self):
@@ -310,6 +311,11 @@ class DesignProblem:
         names = ("J1 <= Jpass", "J2 <= fd/3", "J3 <= G/3")
         return [n for n, j, lim in zip(names, J, self.limits) if j >= (1 - rtol) * lim]
 
+    def active_bounds(self, params):
+        """The design variables' bounds `params` rests on (:func:`isdref.design.active_bounds`)."""
+        return design.active_bounds(self.names, [params[n] for n in self.names], self.lower,
+                                    self.upper)
+
     def paper_point(self):
         """Table 2's optimum as a design vector."""
         p = paper.default_params(self.structure)
@@ -341,7 +347,8 @@ def optimize(problem, algorithm="pio", budget=1500, seed=0, **kwargs):
         "params": params, "network": networks.describe(net),
         "J1": float(J[0]), "J2": float(J[1]),
         "J3": float(J[2]), "feasible": bool(np.all(J <= problem.limits * (1 + 1e-12))),
-        "active_constraints": problem.active(J), "limits": problem.limits.tolist(),
+        "active_constraints": problem.active(J), "active_bounds": problem.active_bounds(params),
+        "limits": problem.limits.tolist(), "reading": problem.reading,
         "objective": res.f, "n_evals": res.n_evals, "n_refused": problem.n_refused,
         "seconds": seconds,
         "evals_per_s": res.n_evals / seconds, "history": res.history,

@@ -11,7 +11,15 @@ import tomllib
 from importlib import resources
 
 K1_READINGS = ("constraint_line", "prose")
-TIRE_READINGS = ("relative", "absolute")      # eq. 23's J1/J3 bounds: scaled by S0, or printed
+# The readings of eq. 23's J1 and J3 bounds: scaled by S0 on the problem's roads, or as
+# printed. Every study, command and section of the report takes the default unless told
+# otherwise: isdref's road (its reading of eq. 14) is rougher than the one behind the paper's
+# Table 2 (S0's exact J1 1.87 against 1.607 m/s^2), and every RMS of a linear car scales with
+# the road's sqrt(Gq), so the relative reading poses the paper's problem with the paper's
+# margins ("J1 <= Jpass": no worse than the passive S0 on the same road), while the printed
+# numbers pose a stricter one on this road.
+READINGS = ("relative", "absolute")
+DEFAULT_READING = "relative"
 
 
 @functools.cache
@@ -35,16 +43,17 @@ def constraints():
     return _load("constraints")["constraints"]
 
 
-def eq23_limits(reading="absolute", s0=None):
+def eq23_limits(reading, s0=None):
     """The bounds of eq. 23 on J1, J2 and J3 under a reading: the one definition of the
     design problem's constraints, used by every study.
 
     Parameters
     ----------
-    reading : {'absolute', 'relative'}
-        'absolute': as printed (J1 <= Jpass = 1.607 m/s^2, J2 <= fd/3, J3 <= G/3).
-        'relative': the J1 and J3 bounds scaled by S0's value on the problem's roads over
-        the paper's Table 2 value (the paper's margins, on isdref's road).
+    reading : {'relative', 'absolute'}
+        'relative' (:data:`DEFAULT_READING`): the J1 and J3 bounds scaled by S0's value on
+        the problem's roads over the paper's Table 2 value (the paper's margins, on
+        isdref's road). 'absolute': as printed (J1 <= Jpass = 1.607 m/s^2, J2 <= fd/3,
+        J3 <= G/3).
     s0 : sequence of float, optional
         S0's J1, J2, J3 on the problem's roads (needed for 'relative').
 
@@ -54,9 +63,9 @@ def eq23_limits(reading="absolute", s0=None):
         ``{'J1': m/s^2, 'J2': m, 'J3': N}``.
     """
     from .errors import IsdrefError
-    if reading not in TIRE_READINGS:
+    if reading not in READINGS:
         raise IsdrefError(f"unknown reading {reading!r} of eq. 23; choose "
-                          f"{' or '.join(TIRE_READINGS)}")
+                          f"{' or '.join(READINGS)}")
     c = constraints()
     out = {k: c[f"{k}_max"]["value"] for k in ("J1", "J2", "J3")}
     if reading == "relative":

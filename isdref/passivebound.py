@@ -56,6 +56,7 @@ from scipy.optimize import minimize
 from scipy.signal import ss2tf
 
 from . import linear, paper, registry
+from .design import eq23_bounds
 from .errors import IsdrefError, NumericalError
 from .road import Road
 
@@ -448,15 +449,7 @@ class Problem:
         return k_lo + x[0] * (k_hi - k_lo), c_lo + x[1] * (c_hi - c_lo), x[2:]
 
 
-def eq23_bounds(reading, road):
-    """Eq. 23's J2 <= fd/3 and J3 <= G/3 on `road`, ``{'J2': m, 'J3': N}``: under the
-    'absolute' reading the paper's numbers, under the 'relative' one scaled by the paper's
-    S0 (:func:`isdref.paper.eq23_limits`) against S0's exact RMS on this road."""
-    lim = paper.eq23_limits(reading, linear.s0_exact(road) if reading == "relative" else None)
-    return {"J2": lim["J2"], "J3": lim["J3"]}
-
-
-def default_problem(vehicle=None, road=None, reading="absolute"):
+def default_problem(vehicle=None, road=None, reading=paper.DEFAULT_READING):
     """The topology search's problem: eq. 23's bounds (:func:`eq23_bounds`), k1 and c in
     eq. 24's bounds."""
     road = road or Road()
@@ -748,7 +741,7 @@ def bound(degree=2, problem=None, starts=12, seed=0, below=None):
     >>> from isdref import passivebound
     >>> b = passivebound.bound(0, starts=2)       # k1 | c: T a constant, merged with c
     >>> round(b.J1, 4)
-    1.6215
+    1.425
     """
     if not (isinstance(starts, int) and starts >= 1):
         raise IsdrefError(f"starts must be an integer >= 1, got {starts!r}")

@@ -105,11 +105,14 @@ INTERPRETATIONS = {
                "road only when its dynamic load exceeds its static one",
     "body-acceleration gain (Fig. 5)": "|Z_s''/Z_r'| in 1/s; for PDD the cross-spectral (H1) "
                                        "estimate from simulation",
-    "J constraints": "the exact stages (design, topology) take eq. 23's bounds as printed "
-                     "(absolute: J3 <= 1216.7 N); the PDD design problem is solved under both "
-                     "readings here, and isdref optimize defaults to the relative one (J1 and "
-                     "J3 bounds scaled by S0's on the same roads, the reading under which it "
-                     "is feasible)",
+    "J constraints": "eq. 23 under one reading, the default of every study and command: "
+                     "relative (Jpass and G/3 scaled by S0's J1 and J3 on the same roads "
+                     "against the paper's S0 row: the paper's margins on isdref's road, which "
+                     "is rougher than the one behind Table 2, and the reading under which the "
+                     "paper's PDD problem is feasible); the exact stages take S0's exact RMS, "
+                     "the simulated ones S0's Monte Carlo RMS on their seeds; the PDD design "
+                     "problem and Figure 4 are also shown under the printed bounds "
+                     "(absolute: J1 <= 1.607 m/s^2, J3 <= 1216.7 N)",
     "baseline laws": "ideal two-state dampers (no lag) with S4's cmin/cmax; ADD/SH-ADD use the "
                      "body acceleration measured with the damper at its last command; SH-ADD "
                      "alpha = 2 pi 1.5 rad/s",
@@ -280,7 +283,7 @@ def build(profile="quick", stages=None):
     res["fig4"] = {"cmax": d4["cmax"].tolist(), "cmin": d4["cmin"].tolist(),
                    "J": d4["J"], "limits": d4["limits"],
                    "feasible": {r: int(figures.fig4_feasible(d4, r).sum())
-                                for r in paper.TIRE_READINGS},
+                                for r in paper.READINGS},
                    "points": int(np.isfinite(d4["J"][0]).sum())}
     res["fig6_window_rms"] = figures.window_rms(ds)
     res["fig7_band_ratios"] = figures.band_ratios(ds)
@@ -346,13 +349,14 @@ def design_problem(budget, seeds, duration):
         constraints, evaluations and seconds.
     """
     rows = []
-    for reading in optimize.TIRE_READINGS:
+    for reading in paper.READINGS:
         problem = optimize.DesignProblem("S4", seeds=tuple(seeds), duration=duration,
-                                         tire_reading=reading)
+                                         reading=reading)
         r = optimize.optimize(problem, "pio", budget=budget, seed=0)
         rows.append({"reading": reading, **{k: r[k] for k in ("J1", "J2", "J3", "feasible",
                                                               "network", "n_evals", "seconds")},
                      "limits": r["limits"], "active_constraints": r["active_constraints"],
+                     "active_bounds": r["active_bounds"],
                      "params": r["params"]})
     return rows
 
@@ -514,7 +518,8 @@ def _tables(res):
                                  "J3": r["J3"], "bound J1": r["limits"][0],
                                  "bound J2": r["limits"][1], "bound J3": r["limits"][2],
                                  "feasible": r["feasible"],
-                                 "active": ", ".join(r["active_constraints"]) or "none",
+                                 "active bounds": _active(r["active_constraints"],
+                                                          r["active_bounds"]),
                                  "network": _strut(r["network"]), "evaluations": r["n_evals"],
                                  "seconds": r["seconds"], **r["params"]}
                                 for r in res["design"]]),
@@ -627,7 +632,7 @@ def _topology_tables(t):
         "J1 vs k1 | c (%)": _pct(r["J1"], base), "J2 (m)": r["J2"], "J3 (N)": r["J3"],
         "feasible": r["feasible"],
         "J1 <= Jpass (eq. 23)": {True: "yes", False: "no", None: "-"}[r.get("meets_jpass")],
-        "active": r["error"] or ", ".join(r["active"]) or "none",
+        "active bounds": r["error"] or _active(r["active"], r["active_bounds"]),
         "converged": topology.convergence(r, lin) or "yes",
         "searched because": r.get("because") or "enumerated"}
         for i, r in enumerate(lin)])
@@ -663,7 +668,7 @@ def _topology_tables(t):
 
 
 _READING_WORDS = {"absolute": "as printed",
-                  "relative": "J3's bound scaled by S0's on the same road"}
+                  "relative": "the J1 and J3 bounds scaled by S0's on the same road"}
 
 
 def _jpass_sentence(t):
@@ -714,6 +719,12 @@ def _collapsed(t):
     names = sorted({n for r in gone for n in r["paper"].split(",") if n})
     return (f"{len(gone)} of {len(rows)} networks with an inerter collapse to k1 | c (every "
             f"inerter at its floor){', ' + ', '.join(names) + ' among them' if names else ''}")
+
+
+def _active(constraints, bounds):
+    """The bounds an optimum rests on, eq. 23's and the elements' (an element on its floor,
+    absent, is the table's *what the optimum is*, not a bound here), or 'none'."""
+    return ", ".join([*constraints, *(b for b in bounds if "->" not in b)]) or "none"
 
 
 def _pct(value, reference):
@@ -1367,7 +1378,7 @@ def _tuned_bullet(tuned):
                 if "J1_vs_pdd_paired" in r and r["law"] != "pdd" else "")
         for r in ranked)
     return (f"- **Every law tuned for its own range** (each law's cmin and cmax the best point "
-            f"of a {len(s['cmins'])} x {len(s['cmaxs'])} grid under eq. 23's relative "
+            f"of a {len(s['cmins'])} x {len(s['cmaxs'])} grid under eq. 23's {s['reading']} "
             "reading, SH-ADD's cross-over too, at each lag; then run on fresh roads): with a "
             f"{1e3 * at:g} ms damper " + ", ".join(r["law"] for r in ranked)
             + f" in that order: {vs} ({_ref('tab-nonlinear_tuned')}; every lag: "
@@ -1509,7 +1520,9 @@ def _sec_nonlinear(res, tables):
                  "value by more than the threshold, and the lag's largest change.",
                  tables["nonlinear_bump"]),
         TableRef("nonlinear_tuned", "Every law on S4 with its own damping range: (cmin, cmax) "
-                 "tuned on a grid under eq. 23 (relative reading) on some seeds, J1 on as many "
+                 "tuned on a grid under eq. 23 ("
+                 f"{res['nonlinear']['tuned']['settings']['reading']} reading) on some seeds, "
+                 "J1 on as many "
                  "fresh ones, with a 15 ms damper; against the passive S0 and against PDD, "
                  "paired seed by seed.", tables["nonlinear_tuned"]),
         TableRef("nonlinear_tuned_tau", "Every law tuned at each damper lag: J1 against the "
@@ -1775,7 +1788,7 @@ def _sec_design(res, tables):
     return Section(
         "design", "Design problem (eqs. 22-24) under both readings",
         "PIO on S4's problem: minimize J1 subject to J1 <= Jpass, J2 <= fd/3, J3 <= G/3 on "
-        "common random roads. *relative* (the default of `isdref optimize`) scales Jpass and "
+        "common random roads. *relative* (the default of every study) scales Jpass and "
         "G/3 by S0's values on the same roads against the paper's S0 row; *absolute* takes "
         f"the printed bounds. On this road the paper's S0 row is {abs(100 * gap):.0f} % "
         f"{'below' if gap < 0 else 'above'} the exact RMS ({_ref('tab-s0_exact')}); in this run "
@@ -1788,7 +1801,7 @@ _DESIGN_UNITS = {"J1": "J1 (m/s^2)", "J2": "J2 (m)", "J3": "J3 (N)",
                  "bound J1": "bound J1 (m/s^2)", "bound J2": "bound J2 (m)",
                  "bound J3": "bound J3 (N)", "seconds": "seconds (s)", "k1": "k1 (N/m)",
                  "k2": "k2 (N/m)", "k3": "k3 (N/m)", "k4": "k4 (N/m)", "b": "b (kg)",
-                 "cmax": "cmax (N s/m)", "cmin": "cmin (N s/m)", "active": "active constraints"}
+                 "cmax": "cmax (N s/m)", "cmin": "cmin (N s/m)"}
 _SETTING_UNITS = {"duration": "s", "stiffness": "N/m"}
 
 

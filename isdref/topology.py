@@ -26,9 +26,10 @@ Stage 1 (exact)
     J2 <= fd/3 and J3 <= G/3 (eq. 23), from several starts. Bounds (eq. 24):
     k1 in the constraint line's [10, 25] kN/m, c and the dampers of T in
     [0, 10] kN s/m (the paper's cmin/cmax range), springs of T in [0, 10] kN/m,
-    inerters in [0, 4000] kg. Readings of J3: ``absolute`` (G/3 = 1216.7 N as
-    printed) or ``relative`` (G/3 scaled by the exact S0 J3 over the paper's
-    S0 row, as :class:`isdref.optimize.DesignProblem` does on simulated roads).
+    inerters in [0, 4000] kg. Readings of J3 (:data:`isdref.paper.READINGS`):
+    ``relative``, the default of every study (G/3 scaled by the exact S0 J3 over
+    the paper's S0 row, as :class:`isdref.optimize.DesignProblem` does on simulated
+    roads), or ``absolute`` (G/3 = 1216.7 N as printed).
 Stage 2 (semi-active)
     The best K feasible networks of stage 1 and the paper's S1-S4 re-optimized
     with the PDD law (eq. 12) in the fast engine by PIO on common random roads
@@ -64,7 +65,6 @@ from .networks import Element, Parallel, Series, describe, elements, prune
 from .road import Road
 
 STAGES = ("linear", "pdd")
-READINGS = ("absolute", "relative")
 PAPER_SIZE = 4
 """Elements in S4's network T (k4, k2, k3, b): the paper's size."""
 BASELINE = "k1 | c"
@@ -86,8 +86,8 @@ class Settings:
         Largest number of elements in T (1 .. 6; more with `force`).
     max_inerters, max_dampers, max_springs : int or None
         Element-count bounds of T.
-    reading : {'absolute', 'relative'}
-        The J3 bound (module docstring).
+    reading : {'relative', 'absolute'}
+        Eq. 23's reading (:data:`isdref.paper.DEFAULT_READING`; module docstring).
     fixed_c : float or None
         Keep c at this value (N s/m) in stage 1 instead of optimizing it.
     starts : int
@@ -128,7 +128,7 @@ class Settings:
     max_inerters: int | None = None
     max_dampers: int | None = None
     max_springs: int | None = None
-    reading: str = "absolute"
+    reading: str = paper.DEFAULT_READING
     fixed_c: float | None = None
     starts: int = 4
     seed: int = 0
@@ -154,8 +154,9 @@ class Settings:
                 raise IsdrefError(f"k1_bounds must be 0 < LOW <= HIGH in N/m, got {lo:g}:{hi:g}",
                                   param="k1_bounds")
             object.__setattr__(self, "k1_bounds", (lo, hi))
-        if self.reading not in READINGS:
-            raise IsdrefError(f"reading must be one of {', '.join(READINGS)}", param="reading")
+        if self.reading not in paper.READINGS:
+            raise IsdrefError(f"reading must be one of {', '.join(paper.READINGS)}",
+                              param="reading")
         if self.fixed_c is not None:
             registry.check_value("c", self.fixed_c)
         for name in ("starts", "top", "budget", "band_seeds"):
@@ -188,8 +189,7 @@ class Settings:
     def limits(self):
         """Stage-1 bounds ``{'J2': m, 'J3': N}`` (eq. 23 under the reading; {} when not
         `constrained`)."""
-        from .passivebound import eq23_bounds
-        return eq23_bounds(self.reading, self.road) if self.constrained else {}
+        return design.eq23_bounds(self.reading, self.road) if self.constrained else {}
 
 
 # --- candidates ---------------------------------------------------------------------
@@ -333,13 +333,15 @@ def linear_task(settings, cand, inherited=()):
                                  start_bounds=present, start_points=inherited)
     except NumericalError as exc:        # a network with no usable design: a row saying why
         return {**cand, "stage": "linear", "params": {}, "J1": None, "J2": None, "J3": None,
-                "feasible": False, "active": [], "effective": "", "n_evals": 0,
-                "starts": settings.starts + len(inherited), "seconds": time.perf_counter() - t,
+                "feasible": False, "active": [], "active_bounds": [], "effective": "",
+                "n_evals": 0, "starts": settings.starts + len(inherited),
+                "seconds": time.perf_counter() - t,
                 "converged": False, "error": str(exc)}
     params = {n: res.params[n] for n in bounds}
     return {**cand, "stage": "linear", "params": params,
             "J1": res.J1, "J2": res.J2, "J3": res.J3, "feasible": res.feasible,
-            "active": res.active_constraints, "effective": effective(expression, params),
+            "active": res.active_constraints, "active_bounds": res.active_bounds,
+            "effective": effective(expression, params),
             "n_evals": res.n_evals, "starts": res.starts, "seconds": res.seconds,
             "converged": res.converged, "error": ""}
 
@@ -693,11 +695,12 @@ def pdd_task(settings, row):
         band = _band(problem.structure, params, "pdd", settings)
     except NumericalError as exc:        # no simulable design: a row saying why
         return {**keep, "params": {}, "J1": None, "J2": None, "J3": None, "feasible": False,
-                "active": [], "limits": [], "band": None, "n_evals": 0,
+                "active": [], "active_bounds": [], "limits": [], "band": None, "n_evals": 0,
                 "seconds": time.perf_counter() - t, "error": str(exc)}
     return {**keep, "params": params, "J1": float(J[0]), "J2": float(J[1]), "J3": float(J[2]),
             "feasible": bool(np.all(J <= problem.limits * (1 + 1e-12))),
-            "active": problem.active(J), "limits": problem.limits.tolist(), "band": band,
+            "active": problem.active(J), "active_bounds": problem.active_bounds(params),
+            "limits": problem.limits.tolist(), "band": band,
             "n_evals": n_evals, "seconds": time.perf_counter() - t, "error": ""}
 
 

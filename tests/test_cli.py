@@ -161,7 +161,7 @@ def test_optimize_json_small():
     (("optimize", "S0"), "--free"),
     (("optimize", "S4", "--algorithm", "ga"), "invalid choice"),
     (("optimize", "S4", "--budget", "5"), "budget"),
-    (("optimize", "S4", "--tire-constraint", "soft"), "invalid choice"),
+    (("optimize", "S4", "--reading", "soft"), "invalid choice"),
     (("table2", "--seeds", "0"), ">= 1"),
     (("table2", "--duration", "nan"), "finite"),
 ])

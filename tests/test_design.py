@@ -61,15 +61,29 @@ def test_series_layout_beats_conventional_and_matches_lyapunov():
     assert linear.stationary_rms(car, 0.0, ROAD)["J1"] == pytest.approx(r.J1, rel=1e-12)
 
 
-def test_paper_constraints_are_respected():
-    # S4's linear model (fixed damper free too) under eq. 23's printed J2, J3 bounds: the
-    # unconstrained optimum violates J3 (1927 N), the constrained one sits on it
+@pytest.mark.parametrize("reading", ["absolute", "relative"])
+def test_paper_constraints_are_respected(reading):
+    # S4's linear model (fixed damper free too) under eq. 23's J2, J3 bounds: the
+    # unconstrained optimum violates J3 (1927 N), the constrained one sits on it; the
+    # relative reading scales G/3 by S0's exact J3 against the paper's S0 row (1150.3 N)
+    from isdref import linear
+    g3 = 3650 / 3 * (linear.s0_exact(Road())[2] / 1150.3 if reading == "relative" else 1.0)
     free = ["k1", "c", "k2", "k3", "k4", "b"]
     free_run = design.optimize_h2("S4", free, road=Road(), starts=2)
-    r = design.optimize_h2("S4", free, road=Road(), constraints="paper", starts=2)
-    assert free_run.J3 > 3650 / 3 and r.feasible and r.J1 > free_run.J1
-    assert r.J2 <= 0.08 / 3 * (1 + 1e-6) and r.J3 == pytest.approx(3650 / 3, rel=1e-6)
-    assert r.active_constraints == ["J3 <= 1216.7"]
+    r = design.optimize_h2("S4", free, road=Road(), constraints="paper", starts=2,
+                           reading=reading)
+    assert free_run.J3 > g3 and r.feasible and r.J1 > free_run.J1
+    assert r.J2 <= 0.08 / 3 * (1 + 1e-6) and r.J3 == pytest.approx(g3, rel=1e-6)
+    assert r.active_constraints == [f"J3 <= {g3:.5g}"]
+    # comfort wants the softest k1 eq. 24 allows: the optimum rests on its lower bound
+    assert "k1 >= 10000" in r.active_bounds and r.params["k1"] == pytest.approx(1e4, rel=1e-6)
+
+
+def test_the_element_bounds_an_optimum_rests_on_are_named():
+    got = design.active_bounds(["k1", "k2", "b", "c", "k3"], [1e4, 1e4 * (1 - 1e-7), 4e-3, 500.0,
+                                                              float("nan")],
+                               [1e4, 1e-2, 4e-3, 0.0, 1.0], [2.5e4, 1e4, 4000.0, 1e4, 2.0])
+    assert got == ["k1 >= 10000", "k2 <= 10000", "b -> 0"]      # c inside, k3 not a number
 
 
 @pytest.mark.parametrize("kwargs, words", [

@@ -237,7 +237,7 @@ def test_fig4_marks_where_eq23_fails_under_each_reading(d4, figs):
     s0 = engine.simulate("S0", None, "passive", [0], 2.0)
     assert d4["limits"]["relative"]["J1"] == pytest.approx(s0.J[0, 0, 0], rel=1e-12)
     J1, J2, J3 = d4["J"]
-    for reading in paper.TIRE_READINGS:
+    for reading in paper.READINGS:
         lim = paper.eq23_limits(reading, d4["s0"])
         assert d4["limits"][reading] == pytest.approx(lim, rel=1e-15)
         expect = np.array([[all(np.isfinite(v) and v <= lim[k]

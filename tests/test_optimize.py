@@ -72,13 +72,13 @@ def test_pio_bad_arguments(kwargs):
 
 
 def test_design_problem_bounds_and_readings():
-    a = O.DesignProblem("S4", seeds=(0,), duration=2.0, tire_reading="absolute")
+    a = O.DesignProblem("S4", seeds=(0,), duration=2.0, reading="absolute")
     assert a.names == ("k1", "k2", "k3", "k4", "b", "cmax", "cmin")
     assert a.lower[0] == 10000 and a.upper[4] == 4000
     assert O.DesignProblem("S4", seeds=(0,), duration=2.0, k1_reading="prose").lower[0] == 15000
-    assert O.DesignProblem("S4", seeds=(0,), duration=2.0).tire_reading == "relative"
+    assert O.DesignProblem("S4", seeds=(0,), duration=2.0).reading == "relative"
     np.testing.assert_allclose(a.limits, [1.607, 0.08 / 3, 3650 / 3])
-    rel = O.DesignProblem("S2", seeds=(0,), duration=2.0, tire_reading="relative")
+    rel = O.DesignProblem("S2", seeds=(0,), duration=2.0, reading="relative")
     s0 = rel.simulate_s0()
     assert rel.limits[2] == pytest.approx(3650 / 3 / 1150.3 * s0[2])
     assert rel.limits[0] == pytest.approx(s0[0])          # Jpass = S0's J1 on the same roads
@@ -94,7 +94,7 @@ def test_default_reading_has_a_feasible_design():
     J = rel.evaluate(x[None])[0]
     assert np.all(J <= rel.limits) and rel.penalized(x[None])[0] == J[0]
     s0 = rel.simulate_s0()
-    absolute = O.DesignProblem("S4", tire_reading="absolute")
+    absolute = O.DesignProblem("S4", reading="absolute")
     assert s0[0] > absolute.limits[0] * 1.1
 
 
@@ -111,7 +111,7 @@ def test_design_penalty_and_paper_point():
 
 
 @pytest.mark.parametrize("kwargs", [dict(structure="S0"), dict(structure="S7"),
-                                    dict(structure="S1", tire_reading="maybe"),
+                                    dict(structure="S1", reading="maybe"),
                                     dict(structure="S1", k1_reading="x")])
 def test_design_problem_bad_input(kwargs):
     with pytest.raises(IsdrefError):

@@ -75,3 +75,26 @@ def test_table2_matches_digest_file():
         row = paper.table2()[name]
         assert row["params"] == params
         assert (row["J1"], row["J2"], row["J3"]) == (j1, j2, j3)
+
+
+def test_one_reading_of_eq23_is_the_default_of_every_study_and_command():
+    """One problem definition: the exact design, the topology search, the passive limit,
+    the PDD design problem, the tuned controller comparison and every command that reads
+    eq. 23 default to paper.DEFAULT_READING; the report's stages take those defaults."""
+    import inspect
+
+    from isdref import cli, design, nonlinear, optimize, passivebound, topology
+    assert paper.DEFAULT_READING in paper.READINGS
+    default = paper.DEFAULT_READING
+    assert topology.Settings().reading == default
+    assert optimize.DesignProblem("S4", seeds=(0,), duration=1.0).reading == default
+    for fn in (design.optimize_h2, passivebound.default_problem):
+        assert inspect.signature(fn).parameters["reading"].default == default, fn
+    assert inspect.signature(nonlinear.tuned_study).parameters["reading"].default is None
+    parser = cli.make_parser()
+    for argv in (["optimize", "S4"], ["topology"], ["bound"]):
+        assert cli._reading(parser.parse_args(argv)) == default, argv
+    # a reading with nothing to read is refused, and the old flag is gone
+    for argv in (["optimize", "--network", "k1 | c", "--free", "c", "--reading", "absolute"],
+                 ["optimize", "S4", "--tire-constraint", "absolute"]):
+        assert cli.main(argv) == 2, argv

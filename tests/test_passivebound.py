@@ -125,9 +125,10 @@ def test_the_bounds_of_degree_1_and_2_are_networks_the_linear_reference_confirms
     gives the bound's J1-J3 to 1e-8, and design.optimize_h2 started there finds nothing
     lower (the bound is an optimum of those networks too); the biquadratic search agrees
     with the spectral one."""
-    one = pb.bound(1, starts=4)
-    two = pb.bound(2, starts=4, below=one)
-    assert two.J1 < one.J1 < pb.bound(0, starts=2).J1
+    printed = pb.default_problem(reading="absolute")    # the values below were measured there
+    one = pb.bound(1, printed, starts=4)
+    two = pb.bound(2, printed, starts=4, below=one)
+    assert two.J1 < one.J1 < pb.bound(0, printed, starts=2).J1
     # Y = k c / (c s + k) = k / (s + k / c)
     num, den = one.admittance.polynomials()
     maxwell = {"k2": num[-1], "c2": num[-1] / den[-1]}
@@ -223,11 +224,18 @@ def test_where_no_small_network_matches_bott_duffin_realizes_the_limit():
 
 def test_the_command_line_gives_the_limit_and_refuses_bad_input(capsys):
     from isdref import cli, strictjson
-    assert cli.main(["bound", "--degree", "0", "--starts", "1", "--json"]) == 0
+    assert cli.main(["bound", "--degree", "0", "--starts", "1", "--json", "--reading",
+                     "absolute"]) == 0
     out = strictjson.loads(capsys.readouterr().out)
     assert out["vehicle"] == "wang2024" and out["car"]["ms"] == 320.0
     assert out["limits"]["J3"] == pytest.approx(1216.6667, rel=1e-6)
     assert out["J1"] == pytest.approx(1.62153, rel=1e-5) and out["element_bounds_on_T"] is False
+    assert out["reading"] == "absolute"
+    # the default reading: G/3 scaled by S0's exact J3 against the paper's S0 row, 1150.3 N
+    assert cli.main(["bound", "--degree", "0", "--starts", "1"]) == 0
+    text = capsys.readouterr().out
+    j3 = 3650 / 3 * linear.s0_exact(Road())[2] / 1150.3
+    assert f"J3 <= {j3:.5g}" in text and "under the relative reading" in text
     for argv in (["bound", "--degree", "9"], ["bound", "--k1", "3:1"],
                  ["bound", "--starts", "0"], ["bound", "--vehicle", "nope"],
                  ["bound", "--realize", "9"], ["topology", "--k1", "0", "--max-elements", "1"]):

@@ -29,7 +29,7 @@ def test_long_crosscheck(name):
 def test_pio_beats_published_s4_under_relative_reading():
     # with J3 bounded relative to S0 on the same roads, PIO's default run finds a
     # design at least as good as Table 2's S4 that satisfies the constraints
-    pr = optimize.DesignProblem("S4", tire_reading="relative")
+    pr = optimize.DesignProblem("S4", reading="relative")
     res = optimize.optimize(pr, "pio", budget=1500, seed=0)
     paper_J = pr.evaluate(pr.paper_point()[None])[0]
     assert res["feasible"] and res["J1"] < paper_J[0]

@@ -16,7 +16,9 @@ from isdref import cli, expr, networks, optimize, paper, topology
 from isdref.errors import IsdrefError
 from isdref.road import Road
 
-SMALL = topology.Settings(max_elements=2, starts=2, bound_starts=2)
+# the absolute reading (eq. 23 as printed), in which the numbers below were measured and
+# cross-checked; the default reading has its own test
+SMALL = topology.Settings(max_elements=2, starts=2, bound_starts=2, reading="absolute")
 
 
 @pytest.fixture(scope="module")
@@ -36,10 +38,16 @@ def test_every_exact_row_says_whether_it_meets_eq23s_bound_on_j1(serial):
     rows = [r for r in serial["networks"] if r["stage"] == "linear" and r["J1"] is not None]
     assert rows and all(r["meets_jpass"] == (r["J1"] <= 1.607) for r in rows)
     assert not any(r["meets_jpass"] for r in rows)
-    rel = topology.Settings(max_elements=1, starts=1, bound_starts=0, reading="relative")
+    # the default, relative reading: Jpass is S0's exact J1 on the same road, which every
+    # feasible optimum beats (k1 | c re-tuned is one of them)
+    rel = topology.Settings(max_elements=1, starts=1, bound_starts=0)
+    assert rel.reading == paper.DEFAULT_READING == "relative"
     res = topology.run(rel, scheduler="serial")
     jpass = paper.eq23_limits("relative", res["s0_exact"])["J1"]
     assert res["jpass"] == jpass == pytest.approx(res["s0_exact"][0])   # S0's J1 itself
+    # G/3 scaled by S0's exact J3 against the paper's S0 row (Table 2: 1150.3 N)
+    assert res["limits"]["J3"] == pytest.approx(3650 / 3 * res["s0_exact"][2] / 1150.3,
+                                                rel=1e-12)
     assert all(r["meets_jpass"] for r in res["networks"] if r["feasible"])
 
 
@@ -225,7 +233,8 @@ def test_store_resumes_after_a_kill(tmp_path, serial, kill_at):
     # committed its kill_at-th row, so the verdict does not depend on the machine's speed
     store = tmp_path / "search.sqlite"
     args = ["topology", "--max-elements", "2", "--starts", "2", "--scheduler", "serial",
-            "--bound-starts", "0", "--store", str(store), "--json"]   # limits: tested above
+            "--bound-starts", "0", "--store", str(store), "--json",
+            "--reading", "absolute"]                        # SMALL's; limits: tested above
     proc = subprocess.run([sys.executable, "-c", _KILLED_AT_ROW, *args], capture_output=True,
                           text=True, env=dict(os.environ, KILL_AT_ROW=str(kill_at)))
     assert proc.returncode == -signal.SIGKILL, proc.stderr
@@ -412,8 +421,9 @@ def test_an_optimum_on_a_bound_asks_for_a_parallel_copy_and_its_family():
 def test_the_search_is_exact_under_element_bounds():
     """The issue's two networks: k1 | c | (k2 + (c2 | b1)) reaches 1.604916, and two parallel
     springs beside c2 reach 1.607619 where the search's k1 | c | (k2 + c2) has its one
-    spring on the 10 kN/m bound (1.611029)."""
-    s = topology.Settings(max_elements=3, bound_starts=0)
+    spring on the 10 kN/m bound (1.611029); all under the absolute reading, in which the
+    issue measured them."""
+    s = topology.Settings(max_elements=3, bound_starts=0, reading="absolute")
     def task(network, counts, inherited=()):
         cand = {"expression": topology.strut(network, expr.parse(network)), "network": network,
                 "elements": sum(counts), "counts": counts, "paper": "", "aliases": [],

@@ -450,10 +450,11 @@ def _summary_c2(c, lin, duration):
 
 def _summary_c3(c, lin, duration):
     j3 = list(c["ours"].values())
-    bound = next(iter(c["paper"].values()))
-    on = all(abs(v / bound - 1) < 0.01 for v in j3)
+    b = c["bound"]
+    on = all(abs(v / b["J3"] - 1) < 0.01 for v in j3)
     return (f"J3 of {', '.join(c['ours'])} is {min(j3):.0f}-{max(j3):.0f} N: "
-            + ("on" if on else "not on") + f" the bound G/3 = {bound:g} N")
+            + ("on" if on else "not on") + f" eq. 23's bound {b['J3']:.5g} N ({b['reading']} "
+            f"reading; G/3 = {b['printed']:g} N as printed)")
 
 
 # --- tables (CSV: every number at full precision) -----------------------------------------

@@ -208,28 +208,35 @@ def findings(rows, analysis):
                     "that the damper barely reaches: its RMS grows with run length "
                     f"(J1 band {rows['S2']['band']['J1'][0]:.3g}-{rows['S2']['band']['J1'][1]:.3g})")
     j3 = analysis["j3_vs_printed"]
-    limit = paper.constraints()["J3_max"]["value"]
+    printed = paper.constraints()["J3_max"]["value"]
+    s0 = rows["S0"]["computed"]
+    # eq. 23's J3 bound under the one reading (paper.DEFAULT_READING), S0 on the same roads
+    limit = paper.eq23_limits(paper.DEFAULT_READING, [s0[k] for k in ("J1", "J2", "J3")])["J3"]
     on_bound = {n: abs(v["computed"] / limit - 1) < 0.01 for n, v in j3.items()}
-    s0_j3 = rows["S0"]["computed"]["J3"]
+    s0_j3 = s0["J3"]
     rel = {n: v["computed"] / s0_j3 for n, v in j3.items()}
     c3_text = (f"computed J3 of the published designs {min(v['computed'] for v in j3.values()):.0f}-"
-               f"{max(v['computed'] for v in j3.values()):.0f} N against G/3 = {limit:.1f} N; the "
-               f"passive S0 itself gives {s0_j3:.0f} N on this road. Relative to S0 the designs "
-               f"raise J3 by {100 * (min(rel.values()) - 1):.1f}-{100 * (max(rel.values()) - 1):.1f} %"
-               f" (paper: {100 * (limit / paper.table2()['S0']['J3'] - 1):.1f} %)")
+               f"{max(v['computed'] for v in j3.values()):.0f} N against eq. 23's bound "
+               f"{limit:.1f} N ({paper.DEFAULT_READING} reading; G/3 = {printed:.1f} N as "
+               f"printed); the passive S0 itself gives {s0_j3:.0f} N on this road. Relative to S0 "
+               f"the designs raise J3 by {100 * (min(rel.values()) - 1):.1f}-"
+               f"{100 * (max(rel.values()) - 1):.1f} % (paper: "
+               f"{100 * (printed / paper.table2()['S0']['J3'] - 1):.1f} %)")
     c1_claim = Claim("C1", {f"S4's {k} change vs S0 within the band of single runs":
                             c1[k]["within"] for k in ("J1", "J2")},
                      {k: c1[k]["mean_pct"] for k in ("J1", "J2")}, {"J1": -23.1, "J2": -6.6},
                      c1_text).to_dict()
     c1_claim["ours_band"] = {k: c1[k]["band_pct"] for k in ("J1", "J2")}
     c1_claim["ours_ci95"] = {k: c1[k]["ci95_pct"] for k in ("J1", "J2")}
+    c3_claim = Claim("C3", {f"{n} on the bound": ok for n, ok in on_bound.items()},
+                     {n: v["computed"] for n, v in j3.items()},
+                     {n: v["printed"] for n, v in j3.items()}, c3_text).to_dict()
+    c3_claim["bound"] = {"J3": limit, "reading": paper.DEFAULT_READING, "printed": printed}
     return [
         c1_claim,
         Claim("C2", {f"{a} > {b}": order[a] > order[b] for a, b in zip(names, names[1:])},
               order, {n: paper.table2()[n]["J1"] for n in names}, c2_text).to_dict(),
-        Claim("C3", {f"{n} on the bound": ok for n, ok in on_bound.items()},
-              {n: v["computed"] for n, v in j3.items()},
-              {n: v["printed"] for n, v in j3.items()}, c3_text).to_dict(),
+        c3_claim,
     ]
 
 

@@ -68,3 +68,15 @@ def test_every_mean_has_its_confidence_interval(result):
     want = stats.t.interval(0.95, d.size - 1, loc=d.mean(), scale=stats.sem(d))
     assert result["analysis"]["changes_vs_s0"]["S4"]["J1"]["ci95_pct"] == pytest.approx(
         list(want), rel=1e-10)
+
+
+def test_c3_is_judged_against_eq23_under_the_default_reading(result):
+    # the one reading of eq. 23: G/3 scaled by S0's J3 on the same roads over the paper's
+    # S0 row (1150.3 N), computed here from the rows, not from paper.eq23_limits
+    c3 = next(f for f in result["analysis"]["findings"] if f["claim"] == "C3")
+    bound = 3650 / 3 * result["S0"]["computed"]["J3"] / 1150.3
+    assert c3["bound"]["reading"] == "relative" and c3["bound"]["printed"] == pytest.approx(3650 / 3)
+    assert c3["bound"]["J3"] == pytest.approx(bound, rel=1e-12)
+    for name, j3 in c3["ours"].items():
+        assert c3["checks"][f"{name} on the bound"] == (abs(j3 / bound - 1) < 0.01)
+    assert f"{bound:.1f} N (relative reading" in c3["explanation"]

@@ -471,8 +471,15 @@ def _cmd_vehicle(args):
     if measured and bump:
         raise IsdrefError("--bump and --road-file are two roads: give one")
     if bump:
-        _refuse(args, ("road", "grade", "gq", "seeds"), "--bump is one deterministic road",
-                "a random road")
+        _refuse(args, ("road", "grade", "gq", "seeds", "tracks"),
+                "--bump is one deterministic road under both tracks", "a random road")
+    if measured:
+        _refuse(args, ("tracks",), "--road-file gives the tracks (a two-track profile both, "
+                "a one-track one under both sides)", "a random road")
+    if v.n_tracks == 1:
+        _refuse(args, ("tracks",), f"{v.name} ({v.kind} car) has one wheel track",
+                "a full car")
+    tracks = args.tracks or "correlated"
     if not measured:
         vehiclelinear.check_road(road)
     seeds = list(range(args.seeds)) if args.seeds is not None else [args.seed]
@@ -482,16 +489,16 @@ def _cmd_vehicle(args):
         res = _vehicle_bump(model, law, road, args, options)
     else:
         res = vehiclesim.evaluate(model, law, road, seeds, args.duration, args.warmup, args.dt,
-                                  args.tracks, args.engine, **options)
+                                  tracks, args.engine, **options)
     c = model.fixed_dampers()
-    linear = None if measured or bump else vehiclelinear.rms(model, c, road, args.tracks)
+    linear = None if measured or bump else vehiclelinear.rms(model, c, road, tracks)
     road_out = ({"kind": "bump", "height": args.bump, "length": args.bump_length,
                  "start_s": _BUMP_START_S, "speed": road.speed} if bump else road.to_dict())
     out = {"vehicle": v.name, "kind": v.kind,
            "struts": {k.name: k.layout.expression for k in v.corners},
            "parameters": v.parameters(),
            "controller": law, "engine": args.engine, "road": road_out,
-           "tracks": args.tracks,
+           "tracks": tracks if v.n_tracks == 2 and not (bump or measured) else None,
            "input": "bump" if bump else "measured" if measured else "random",
            "duration": args.duration, "warmup": args.warmup, "dt": args.dt, **res,
            "linear_fixed_dampers": {"dampers": c.tolist(), "rms": linear,
@@ -989,9 +996,8 @@ def make_parser():
                      "quarter car, the car's own struts otherwise)")
     _add_road_args(p)
     p.add_argument("--tracks", choices=("correlated", "independent", "identical"),
-                   default="correlated",
-                   help="how the left and right wheel tracks relate (correlated: Ammon-type "
-                        "coherence; a quarter or half car has one track)")
+                   help="full car on a random road: how the left and right wheel tracks "
+                        "relate (correlated: Ammon-type coherence; the default)")
     p.add_argument("--controller", choices=controllers.LAWS,
                    help="damping law at every corner (default: pdd when every strut's layout "
                         "has it, passive otherwise)")

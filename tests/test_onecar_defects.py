@@ -3,6 +3,7 @@ against an independent reference (the other engine, the Python model built by ha
 equivalent network), each failing on the code before its fix."""
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,6 +11,8 @@ import pytest
 from isdref import engine, linear, mjengine, quartercar, vehicle, vehiclelinear
 from isdref.road import Road
 from test_cli import run
+
+ROADS = Path(__file__).resolve().parents[1] / "isdref" / "data" / "roads"
 
 ROAD = Road(grade="C", speed=20.0)
 
@@ -53,6 +56,12 @@ def test_vehicle_set_changes_the_body_and_the_wheels():
     (("vehicle", "half", "--set", "ms=0"), "ms must be > 0"),
     (("vehicle", "half", "S4", "--controlled", "k1"), "--controlled k1"),
     (("vehicle", "half", "--controlled", "k1"), "--controlled k1"),
+    # --tracks only where there are two random tracks to relate
+    (("vehicle", "half", "--tracks", "independent"), "has one wheel track; --tracks"),
+    (("vehicle", "quarter", "--tracks", "identical"), "has one wheel track; --tracks"),
+    (("vehicle", "full", "--bump", "0.05", "--tracks", "independent"), "--tracks: for a random"),
+    (("vehicle", "full", "--road-file", str(ROADS / "iso8608_class_c.csv"), "--tracks", "identical"),
+     "--road-file gives the tracks"),
 ])
 def test_vehicle_refuses_what_it_cannot_apply(args, words):
     out = run(*args, "--duration", "1")

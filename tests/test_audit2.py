@@ -74,7 +74,7 @@ def test_a_named_pipe_is_refused_without_opening_it(tmp_path):
     os.mkfifo(fifo)
     out = subprocess.run([sys.executable, "-m", "isdref.cli", "topology", "--max-elements",
                           "1", "--scheduler", "serial", "--store", str(fifo)],
-                         capture_output=True, text=True, timeout=120)
+                         capture_output=True, text=True)
     assert out.returncode == 2 and "not an isdref topology store" in out.stderr
 
 

@@ -27,7 +27,7 @@ def run(*args):
 def test_console_process_exit_codes(args, code):
     # the real process: exit status, one line on stderr, no traceback
     out = subprocess.run([sys.executable, "-m", "isdref.cli", *args], capture_output=True,
-                         text=True, timeout=120)
+                         text=True)
     assert out.returncode == code and "Traceback" not in out.stderr
     assert code == 0 or len(out.stderr.strip().splitlines()) == 1
 

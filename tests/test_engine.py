@@ -154,7 +154,7 @@ def test_a_forked_process_simulates_like_its_parent():
     child = ctx.Process(target=_simulate_into, args=(queue,))
     child.start()
     try:
-        J = queue.get(timeout=60)      # a 2 s run takes well under a second once compiled
+        J = queue.get()                # a hang is the per-test timeout's to catch
     finally:
         child.join(5)
         child.kill()

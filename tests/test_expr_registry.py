@@ -166,7 +166,7 @@ def test_bad_networks_are_one_line_exit_2(capsys, args, words):
 def test_cli_network_command_end_to_end():
     out = subprocess.run([sys.executable, "-m", "isdref.cli", "linear", "--network",
                           "k | (c + b)", "--road", "white-velocity", "--gq", "5e-5",
-                          "--speed", "25"], capture_output=True, text=True, timeout=120)
+                          "--speed", "25"], capture_output=True, text=True)
     assert out.returncode == 0 and "k | (c + b)" in out.stdout and "J1" in out.stdout
 
 

@@ -94,7 +94,7 @@ def test_not_a_suspension(tmp_path, content, message):
 
 def _cli(*args):
     return subprocess.run([sys.executable, "-m", "isdref.cli", *args], capture_output=True,
-                          text=True, timeout=120)
+                          text=True)
 
 
 def test_cli_inspect_and_bad_files(tmp_path):

@@ -190,7 +190,7 @@ def test_second_writer_fails_with_one_line(tmp_path):
             with outdir.OutputFolder(out, "report"):
                 pass
         res = subprocess.run(ISDREF + ["report", "--out", str(out)], capture_output=True,
-                             text=True, timeout=120)                # a second process, too
+                             text=True)                             # a second process, too
         assert _refused(res, "another isdref process")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["rep"]
 
@@ -214,7 +214,10 @@ def test_sigterm_cleans_up(tmp_path):
         time.sleep(0.05)
     time.sleep(0.5)
     proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=60)
+    # Python runs the handler when the main thread next returns from compiled code (a numba
+    # compilation or a kernel call), which on a loaded machine with cold caches can take
+    # minutes: no clock here either, the per-test timeout catches a hang
+    _, err = proc.communicate()
     assert proc.returncode == 143 and "terminated" in err
     assert list(tmp_path.iterdir()) == []
 

@@ -37,6 +37,10 @@ CORNER = "FL"                        # the corner a full car's quarter car is ma
 SPEEDS = (10.0, 15.0, 20.0, 25.0, 30.0)
 BASE, TARGET = ("S0", "passive"), ("S4", "pdd")
 WORDS = ("lost", "weakened", "survive")          # worst first
+# A metric whose every run is below this fraction of the body's heave acceleration RMS is
+# zero but for round-off (roll on identical tracks under a left-right symmetric car: 1e-16
+# against 1): its change is no number (None), not a ratio of round-offs
+ZERO_RTOL = 1e-9
 
 
 def quarter_of(full, corner=None):
@@ -75,12 +79,13 @@ def run(cars=CARS, speeds=SPEEDS, seeds=(0, 1, 2, 3), duration=60.0, warmup=5.0,
     Returns
     -------
     list of dict
-        Per car and speed: ``car``, ``speed``, ``tracks``, ``grade``, ``quarter_ms`` (kg), ``S0`` and ``S4``
-        (:func:`isdref.vehiclesim.evaluate` of the full car), ``quarter`` (``{'S0', 'S4'}``:
-        the same of its quarter car), ``change_pct`` (improvements of S4 over S0, means of
-        the per-seed improvements: per corner J1-J3, the body, the ISO values, and the
-        quarter car's J1-J3 and W_k; positive = better) and ``change_ci95`` (their 95 %
-        half-widths, same keys).
+        Per car and speed: ``car``, ``speed``, ``tracks``, ``grade``, ``quarter_ms``
+        (kg), ``S0`` and ``S4`` (:func:`isdref.vehiclesim.evaluate` of the full car),
+        ``quarter`` (``{'S0', 'S4'}``: the same of its quarter car), ``change_pct``
+        (improvements of S4 over S0, means of the per-seed improvements: per corner
+        J1-J3, the body, the ISO values, and the quarter car's J1-J3 and W_k; positive =
+        better; None for a metric zero in both, such as roll on identical tracks:
+        :data:`ZERO_RTOL`) and ``change_ci95`` (their 95 % half-widths, same keys).
     """
     rows = []
     for name in cars:
@@ -101,9 +106,12 @@ def run(cars=CARS, speeds=SPEEDS, seeds=(0, 1, 2, 3), duration=60.0, warmup=5.0,
     return rows
 
 
-def _improvement(a, b):
+def _improvement(a, b, scale):
     """Mean and 95 % half-width of the per-seed improvement 100 (a - b) / a (%) of two
-    metrics of :func:`isdref.vehiclesim.evaluate` on the same seeds."""
+    metrics of :func:`isdref.vehiclesim.evaluate` on the same seeds; (None, None) where
+    both are zero but for round-off against `scale` (:data:`ZERO_RTOL`)."""
+    if all(abs(v) <= ZERO_RTOL * scale for v in (*a["values"], *b["values"])):
+        return None, None
     return montecarlo.ci95([100.0 * (x - y) / x for x, y in zip(a["values"], b["values"])])
 
 
@@ -119,8 +127,10 @@ def _changes(row):
                             for j in ("J1", "J2", "J3")},
                          "W_k": (qa["iso2631"]["seat_wk"]["rms"], qb["iso2631"]["seat_wk"]["rms"])}}
 
+    scale = min(a["body"]["heave_acc"]["mean"], b["body"]["heave_acc"]["mean"])
+
     def walk(d, k):
-        return {key: walk(v, k) if isinstance(v, dict) else _improvement(*v)[k]
+        return {key: walk(v, k) if isinstance(v, dict) else _improvement(*v, scale)[k]
                 for key, v in d.items()}
 
     return walk(pairs, 0), walk(pairs, 1)

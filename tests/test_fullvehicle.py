@@ -32,7 +32,7 @@ def test_a_quarter_car_carries_its_static_share_of_the_body():
 def test_an_improvement_is_the_paired_per_seed_mean_with_its_t_interval():
     s0 = {"values": [2.0, 2.2, 1.9, 2.1]}
     s4 = {"values": [1.6, 1.9, 1.5, 1.8]}
-    mean, half = fullvehicle._improvement(s0, s4)
+    mean, half = fullvehicle._improvement(s0, s4, 1.0)
     per_seed = [100 * (a - b) / a for a, b in zip(s0["values"], s4["values"])]
     lo, hi = stats.t.interval(0.95, 3, loc=np.mean(per_seed), scale=stats.sem(per_seed))
     assert mean == pytest.approx(np.mean(per_seed)) and half == pytest.approx((hi - lo) / 2)
@@ -75,6 +75,21 @@ def test_the_study_runs_each_car_and_its_quarter_car_on_shared_seeds():
                 / np.array(q["S0"]["iso2631"]["seat_wk"]["rms"]["values"]))
     assert r["change_pct"]["quarter"]["W_k"] == pytest.approx(ch.mean())
     assert r["change_ci95"]["quarter"]["W_k"] > 0
+
+
+def test_a_metric_zero_by_symmetry_has_no_change():
+    # identical tracks under the paper's left-right symmetric car: no roll in exact
+    # arithmetic (1e-16 rad/s^2 of round-off here), so its "change" is no number, while
+    # heave and pitch are
+    (r,) = fullvehicle.run(cars=("wang2024_full",), speeds=(20.0,), seeds=(0, 1),
+                           duration=2.0, warmup=0.5, tracks="identical")
+    heave = r["S0"]["body"]["heave_acc"]["mean"]
+    assert r["S0"]["body"]["roll_acc"]["mean"] < 1e-12 * heave
+    ch, ci = r["change_pct"], r["change_ci95"]
+    assert ch["body"]["roll_acc"] is None and ci["body"]["roll_acc"] is None
+    assert ch["iso2631"]["roll_we"]["rms"] is None
+    assert all(isinstance(ch["body"][k], float) for k in ("heave_acc", "pitch_acc", "seat_acc"))
+    assert fullvehicle.verdict([r])                       # the verdict reads no roll
 
 
 def test_a_half_cars_quarter_car_and_a_corner_it_does_not_have():

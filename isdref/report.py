@@ -1179,18 +1179,18 @@ def _sec_linear(res, tables):
                                     "damped mode.", lin),))
 
 
-_VEHICLE_CHECKS = {  # isdref.crosscheck.check_vehicle
-    "freq_response": "MuJoCo linearization vs the linear reference, 0.1-30 Hz, every corner "
-                     "input to every output (max error / peak)",
-    "mujoco_vs_fast": "MuJoCo vs fast engine, passive (NRMSE)",
-    "mujoco_vs_fast_pdd": "MuJoCo vs fast engine, PDD (NRMSE)",
-    "spectral_vs_exact": "RMS by quadrature vs its closed form with the exact delay (rel. error)",
-    "sensors_vs_small_angle": "MuJoCo's sensors vs the small-angle outputs (measured)"}
+# the checks' labels: isdref.crosscheck.check_structure, then check_vehicle's own
 _CHECKS = {"freq_response": "MuJoCo linearization vs python-control, 0.1-30 Hz (max rel. error)",
            "mujoco_vs_exact": "MuJoCo vs exact response, passive (NRMSE)",
            "mujoco_vs_fast": "MuJoCo vs fast engine, passive (NRMSE)",
            "mujoco_vs_fast_pdd": "MuJoCo vs fast engine, PDD (NRMSE)",
            "fast_vs_exact": "fast engine vs exact response, passive (NRMSE)"}
+_VEHICLE_CHECKS = {
+    **_CHECKS,
+    "freq_response": "MuJoCo linearization vs the linear reference, 0.1-30 Hz, every corner "
+                     "input to every output (max error / peak)",
+    "spectral_vs_exact": "RMS by quadrature vs its closed form with the exact delay (rel. error)",
+    "sensors_vs_small_angle": "MuJoCo's sensors vs the small-angle outputs (measured)"}
 
 
 def _sec_crosscheck(res, tables):

@@ -50,9 +50,10 @@ OUTPUTS = ("body_acc", "travel", "tire_load")
 
 
 class Row(IntEnum):
-    """Rows of :meth:`isdref.quartercar.QuarterCar.measure` (and of every corner's measurement rows): the
-    three outputs of J1-J3 and what the damping laws read. Compiled code uses the
-    module-level integers below, which numba folds to constants."""
+    """A corner's measurement rows (:meth:`isdref.quartercar.QuarterCar.measure`, every
+    corner of :func:`mechanism`): the three outputs of J1-J3 and what the damping laws
+    read. Compiled code uses the module-level integers below, which numba folds to
+    constants."""
 
     BODY_ACC = 0        # z_s'' (m/s^2)
     TRAVEL = 1          # z_s - z_u (m)

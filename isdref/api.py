@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pandas as pd
 
-from . import engine, linear, quartercar, registry
+from . import engine, linear, paper, quartercar, registry
 from .errors import IsdrefError
 from .registry import Layout
 from .road import Road
@@ -389,8 +389,8 @@ def optimize_h2(layout: str | Layout, free: list[str], **kwargs: object) -> Desi
 
 
 def passive_limit(degree: int = 2, vehicle: str | None = None, road: Road | None = None,
-                  constraints: str = "paper", starts: int = 12, seed: int = 0
-                  ) -> Bound:
+                  constraints: str = "paper", starts: int = 12, seed: int = 0,
+                  reading: str | None = None) -> Bound:
     """The least J1 that any passive strut ``k1 | c | T`` can reach when T has at most
     `degree` springs and inerters (:func:`isdref.passivebound.bound`).
 
@@ -407,6 +407,9 @@ def passive_limit(degree: int = 2, vehicle: str | None = None, road: Road | None
         J1 alone.
     starts, seed : int
         Random starts per family of admittances and their seed.
+    reading : {'relative', 'absolute'}, optional
+        Eq. 23's reading (default :data:`isdref.paper.DEFAULT_READING`); only with
+        ``constraints='paper'``.
 
     Returns
     -------
@@ -423,7 +426,10 @@ def passive_limit(degree: int = 2, vehicle: str | None = None, road: Road | None
     from . import passivebound
     if constraints not in ("paper", "none"):
         raise IsdrefError(f"constraints must be 'paper' or 'none', got {constraints!r}")
-    problem = passivebound.default_problem(vehicle, road)
+    if reading is not None and constraints == "none":
+        raise IsdrefError("reading reads eq. 23's bounds, which constraints='none' drops",
+                          param="reading")
+    problem = passivebound.default_problem(vehicle, road, reading or paper.DEFAULT_READING)
     if constraints == "none":
         problem = passivebound.Problem(problem.vehicle, problem.road, {}, problem.k1_bounds,
                                        problem.c_bounds)
@@ -446,7 +452,7 @@ def optimize_pdd(name: str, algorithm: str = "pio", budget: int = 1500, seed: in
         The optimizer's seed.
     **problem : object
         Further :class:`isdref.optimize.DesignProblem` settings (seeds, duration, dt,
-        readings of k1's range and of the tire constraint).
+        k1_reading, and eq. 23's reading, default :data:`isdref.paper.DEFAULT_READING`).
 
     Returns
     -------

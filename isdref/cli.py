@@ -658,6 +658,9 @@ def _add_reading_arg(p, scope=""):
 
 
 def _reading(args):
+    """Eq. 23's reading of the command; --reading with --constraints none reads nothing."""
+    if args.reading and getattr(args, "constraints", None) == "none":
+        raise IsdrefError("--reading reads eq. 23's bounds, which --constraints none drops")
     return args.reading or paper.DEFAULT_READING
 
 

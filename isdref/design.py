@@ -251,7 +251,7 @@ def optimize_h2(layout, free, bounds=None, minimize_what="J1", values=None, road
         raise IsdrefError(f"reading must be one of {', '.join(paper.READINGS)}", param="reading")
     i_obj = OBJECTIVES.index(minimize_what)
     limits = dict(constraints) if isinstance(constraints, dict) else (
-        eq23_bounds(reading, road) if constraints == "paper" else {})
+        eq23_bounds(reading, road, car0.vehicle) if constraints == "paper" else {})
     for name, lim in limits.items():
         if name not in OBJECTIVES or not (math.isfinite(lim) and lim > 0):
             raise IsdrefError(f"constraint {name} <= {lim!r}: not an RMS J1-J3 with a positive "
@@ -349,15 +349,20 @@ def optimize_h2(layout, free, bounds=None, minimize_what="J1", values=None, road
 
 
 def active_bounds(names, values, lower, upper, rtol=1e-6):
-    """The element bounds that values rest on (within `rtol`), as ``'k1 >= 10000'``,
-    ``'k2 <= 10000'`` or, on the floor of an element bounded below by 0 (``MIN_FRACTION``
-    of its upper bound), ``'b1 -> 0'`` (the element is absent): an element bound decides
-    an optimum as a bound on J does (SI units)."""
+    """The element bounds that values rest on (within `rtol` of the range), as
+    ``'k1 >= 10000'``, ``'k2 <= 10000'`` or, for an element bounded below by 0 (or by
+    its floor, ``MIN_FRACTION`` of its upper bound), ``'b1 -> 0'`` (the element is
+    absent): an element bound decides an optimum as a bound on J does (SI units). A
+    fixed parameter (low = high) rests on no bound; a NaN value is on none."""
     out = []
     for name, v, lo, hi in zip(names, values, lower, upper):
-        if v <= lo * (1 + rtol):
-            out.append(f"{name} -> 0" if lo == MIN_FRACTION * hi else f"{name} >= {lo:.5g}")
-        elif v >= hi * (1 - rtol):
+        if not hi > lo:
+            continue
+        tol = rtol * (hi - lo)
+        if v <= lo + tol:
+            out.append(f"{name} -> 0" if lo in (0.0, MIN_FRACTION * hi)
+                       else f"{name} >= {lo:.5g}")
+        elif v >= hi - tol:
             out.append(f"{name} <= {hi:.5g}")
     return out
 
@@ -414,10 +419,12 @@ def _start_bounds(free, lower, upper, given):
     return lo, hi
 
 
-def eq23_bounds(reading, road):
+def eq23_bounds(reading, road, vehicle=None):
     """Eq. 23's J2 <= fd/3 and J3 <= G/3 on `road`, ``{'J2': m, 'J3': N}``: under the
     'absolute' reading the paper's numbers, under the 'relative' one scaled by the paper's
-    S0 (:func:`isdref.paper.eq23_limits`) against S0's exact RMS on this road (the exact
-    stages' problem: design, topology search, passive limit)."""
-    lim = paper.eq23_limits(reading, linear.s0_exact(road) if reading == "relative" else None)
+    S0 (:func:`isdref.paper.eq23_limits`) against the exact RMS of S0 on this road and
+    quarter car (default the paper's): the exact stages' problem (design, topology
+    search, passive limit)."""
+    lim = paper.eq23_limits(reading, linear.s0_exact(road, vehicle) if reading == "relative"
+                            else None)
     return {"J2": lim["J2"], "J3": lim["J3"]}

@@ -653,7 +653,7 @@ class TunedStudy:
         lines = [f"{s['structure']}; each law's (cmin, cmax) tuned on a {len(s['cmins'])} x "
                  f"{len(s['cmaxs'])} grid (SH-ADD also over {len(s['alphas'])} cross-overs), "
                  f"seeds {s['tuning_seeds'][0]}-{s['tuning_seeds'][-1]}, under eq. 23 "
-                 f"(relative: J1 <= {lim['J1']:.4g}, J2 <= {lim['J2']:.4g}, J3 <= "
+                 f"({s['reading']}: J1 <= {lim['J1']:.4g}, J2 <= {lim['J2']:.4g}, J3 <= "
                  f"{lim['J3']:.5g}); evaluated on fresh seeds {s['seeds'][0]}-{s['seeds'][-1]} "
                  f"x {s['duration']:g} s"]
         for tau in s["taus"]:

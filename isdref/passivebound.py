@@ -454,8 +454,8 @@ def default_problem(vehicle=None, road=None, reading=paper.DEFAULT_READING):
     eq. 24's bounds."""
     road = road or Road()
     b = paper.bounds()
-    return Problem(vehicle or registry.DEFAULT_VEHICLE, road, eq23_bounds(reading, road),
-                   b["k1"], b["cmax"])
+    vehicle = vehicle or registry.DEFAULT_VEHICLE
+    return Problem(vehicle, road, eq23_bounds(reading, road, vehicle), b["k1"], b["cmax"])
 
 
 class _Evaluator:

@@ -319,7 +319,7 @@ def _study_figures(res):
 
 
 def _topology(stage, scheduler, **settings):
-    """The topology search of the report: the paper's constraints as printed."""
+    """The topology search of the report: eq. 23 under :data:`isdref.paper.DEFAULT_READING`."""
     return topology.run(topology.Settings(**settings), stage, scheduler)
 
 
@@ -1510,7 +1510,8 @@ def _sec_nonlinear(res, tables):
                  f"{lift['settings']['speed']:g} m/s; change = lifting / linear - 1 per seed.",
                  tables["nonlinear_liftoff"]),
         TableRef("nonlinear_inerter", "S1-S4 (PDD) and the topology search's best "
-                 "five-element network (passive) with real inerters, in MuJoCo: every "
+                 "five-element network under eq. 23's printed bounds (passive; an input of "
+                 "the study: nonlinear.TOPOLOGY_BEST) with real inerters, in MuJoCo: every "
                  "inerter with Coulomb friction or with parasitic damping in parallel; "
                  "change = real / ideal inerter - 1 per seed. The law's model of the strut "
                  "has no friction.", tables["nonlinear_inerter"]),
@@ -1751,8 +1752,10 @@ def _sec_tradeoff(res, tables):
         "lower envelope of Figure 4's grid of cmin x cmax (Monte Carlo means of "
         f"{_runs(f4['seeds'], f4['duration'])} per point, their noise included). At S0's own "
         f"J3 ({_num(s0['J3'])} N; S0's J1 {_num(s0['J1'])} m/s^2, exact), the least J1 is: "
-        + "; ".join(at) + ". " + _tradeoff_designs(tr) + "The vertical line is eq. 23's "
-        "bound as printed.",
+        + "; ".join(at) + ". " + _tradeoff_designs(tr) + (
+            f"The vertical line is eq. 23's bound under the {tr['j3_bound']['reading']} "
+            f"reading ({_num(tr['j3_bound']['J3'])} N), the topology search's."
+            if tr["j3_bound"] else ""),
         figures=(FigureRef("tradeoff", "Least J1 against J3: the exact passive optima of k1 | c "
                            "and of the search's best networks per J3 bound, the Pareto front of "
                            "S4 + PDD over the Figure 4 grid, and S0."),),

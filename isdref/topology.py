@@ -189,7 +189,8 @@ class Settings:
     def limits(self):
         """Stage-1 bounds ``{'J2': m, 'J3': N}`` (eq. 23 under the reading; {} when not
         `constrained`)."""
-        return design.eq23_bounds(self.reading, self.road) if self.constrained else {}
+        return (design.eq23_bounds(self.reading, self.road, self.vehicle) if self.constrained
+                else {})
 
 
 # --- candidates ---------------------------------------------------------------------

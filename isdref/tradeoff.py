@@ -61,22 +61,28 @@ class Tradeoff:
     designs : dict
         ``{label: {'J1', 'J2', 'J3', ...}}``: single designs on the same axes (S4 + PDD's
         Table 2 design, Monte Carlo); every passive curve has a point at each one's J3.
+    j3_bound : dict or None
+        The topology search's eq. 23 bound on J3, ``{'J3': N, 'reading': str}`` (None for
+        an unconstrained search): the line the figure draws.
     """
 
     curves: list
     s0: dict
     j2_bound: float
     designs: dict = field(default_factory=dict)
+    j3_bound: dict | None = None
 
     @classmethod
     def from_dict(cls, d: dict) -> "Tradeoff":
         """The result back from :meth:`to_dict`'s form (results.json)."""
-        return cls([Curve(**c) for c in d["curves"]], d["s0"], d["j2_bound"], d["designs"])
+        return cls([Curve(**c) for c in d["curves"]], d["s0"], d["j2_bound"], d["designs"],
+                   d["j3_bound"])
 
     def to_dict(self) -> dict:
-        """JSON-ready: ``curves`` (each with ``points``), ``s0``, ``j2_bound``, ``designs``."""
+        """JSON-ready: ``curves`` (each with ``points``), ``s0``, ``j2_bound``, ``designs``,
+        ``j3_bound``."""
         return {"curves": [c.to_dict() for c in self.curves], "s0": self.s0,
-                "j2_bound": self.j2_bound, "designs": self.designs}
+                "j2_bound": self.j2_bound, "designs": self.designs, "j3_bound": self.j3_bound}
 
     def to_frame(self):
         """One row per point: curve, kind, J3 bound, J1, J2, J3 (pandas DataFrame)."""
@@ -219,7 +225,10 @@ def run(topology_result, fig4, points=8, road=None, networks=2, designs=None):
     curves = [passive_curve(r["expression"], r["params"], points, road, k1_bounds, also=also)
               for r in ([tuned] if tuned else []) + best]
     curves.append(pdd_curve(fig4))
-    return Tradeoff(curves, s0, paper.constraints()["J2_max"]["value"], designs)
+    lim = topology_result.get("limits") or {}
+    j3 = {"J3": lim["J3"], "reading": topology_result["settings"]["reading"]} \
+        if "J3" in lim else None
+    return Tradeoff(curves, s0, paper.constraints()["J2_max"]["value"], designs, j3)
 
 
 def least_j1(curve, j3):
@@ -263,10 +272,12 @@ def plot(fig, result):
             label="S0 (the paper's passive strut, exact)")
     for label, d in result["designs"].items():
         ax.plot([d["J3"]], [d["J1"]], marker="D", ms=7, ls="none", color="0.25", label=label)
-    bound = paper.constraints()["J3_max"]["value"]
-    ax.axvline(bound, color="0.5", lw=0.8, ls=":")
-    ax.annotate(f"eq. 23: J3 <= {bound:.1f} N", (bound, 1.0), xycoords=("data", "axes fraction"),
-                xytext=(3, -12), textcoords="offset points", fontsize=8, color="0.4")
+    if result["j3_bound"]:
+        bound = result["j3_bound"]["J3"]
+        ax.axvline(bound, color="0.5", lw=0.8, ls=":")
+        ax.annotate(f"eq. 23: J3 <= {bound:.1f} N ({result['j3_bound']['reading']} reading)",
+                    (bound, 1.0), xycoords=("data", "axes fraction"), xytext=(3, -12),
+                    textcoords="offset points", fontsize=8, color="0.4")
     ax.set_xlabel("dynamic tire load J3 (N)")
     ax.set_ylabel("least body acceleration J1 (m/s^2)")
     ax.grid(alpha=0.3)

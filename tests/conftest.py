@@ -25,6 +25,7 @@ def table2_result():
 SMOKE_GROUP = "smoke_report"
 
 
+@pytest.hookimpl(tryfirst=True)          # before pytest-xdist reads the groups
 def pytest_collection_modifyitems(items):
     for item in items:
         if "smoke_report" in item.fixturenames or "ISDREF_REPORT" in _example_text(item):

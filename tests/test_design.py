@@ -80,10 +80,13 @@ def test_paper_constraints_are_respected(reading):
 
 
 def test_the_element_bounds_an_optimum_rests_on_are_named():
-    got = design.active_bounds(["k1", "k2", "b", "c", "k3"], [1e4, 1e4 * (1 - 1e-7), 4e-3, 500.0,
-                                                              float("nan")],
-                               [1e4, 1e-2, 4e-3, 0.0, 1.0], [2.5e4, 1e4, 4000.0, 1e4, 2.0])
-    assert got == ["k1 >= 10000", "k2 <= 10000", "b -> 0"]      # c inside, k3 not a number
+    names = ["k1", "k2", "b", "c", "k3", "k4", "cmin", "k5"]
+    values = [1e4, 1e4 * (1 - 1e-7), 4e-3, 500.0, float("nan"), 1e-3, 0.0, 7.0]
+    lower = [1e4, 1e-2, 4e-3, 0.0, 1.0, 0.0, 0.0, 7.0]
+    upper = [2.5e4, 1e4, 4000.0, 1e4, 2.0, 1e4, 1e4, 7.0]
+    got = design.active_bounds(names, values, lower, upper)
+    # c inside, k3 not a number, k5 fixed; k4 within 1e-6 of its range above 0, cmin at 0
+    assert got == ["k1 >= 10000", "k2 <= 10000", "b -> 0", "k4 -> 0", "cmin -> 0"]
 
 
 @pytest.mark.parametrize("kwargs, words", [
@@ -180,7 +183,7 @@ def test_a_constrained_optimum_stays_on_its_bound_and_is_judged_converged():
     # the best evaluated point used to replace SLSQP's end when it was lower by trading the
     # 1e-6 tolerance of J3's bound: it ended off the bound and 'not converged'
     from isdref import topology
-    s = topology.Settings(max_elements=2)
+    s = topology.Settings(max_elements=2, reading="absolute")     # where it was found
     bounds, start = topology._bounds_and_start("k1 | c | (k2 + c2)")
     r = design.optimize_h2("k1 | c | (k2 + c2)", list(bounds), bounds, "J1", start, s.road,
                            constraints=s.limits(), starts=4, seed=0)

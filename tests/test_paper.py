@@ -94,7 +94,18 @@ def test_one_reading_of_eq23_is_the_default_of_every_study_and_command():
     parser = cli.make_parser()
     for argv in (["optimize", "S4"], ["topology"], ["bound"]):
         assert cli._reading(parser.parse_args(argv)) == default, argv
+    # the relative reading scales by S0 on the problem's own car and road: the Smith & Wang
+    # car's S0 (947.8 N of tire load here), not the paper's (1294.4 N)
+    from isdref import linear
+    from isdref.road import Road
+    road = Road(grade="C", speed=25.0)
+    s = topology.Settings(vehicle="smith_wang2004", road=road)
+    j3 = linear.s0_exact(road, "smith_wang2004")[2]
+    assert s.limits()["J3"] == pytest.approx(3650 / 3 * j3 / 1150.3, rel=1e-12)
+    assert passivebound.default_problem("smith_wang2004", road).limits == s.limits()
     # a reading with nothing to read is refused, and the old flag is gone
     for argv in (["optimize", "--network", "k1 | c", "--free", "c", "--reading", "absolute"],
-                 ["optimize", "S4", "--tire-constraint", "absolute"]):
+                 ["optimize", "S4", "--tire-constraint", "absolute"],
+                 ["bound", "--constraints", "none", "--reading", "absolute"],
+                 ["topology", "--constraints", "none", "--reading", "relative"]):
         assert cli.main(argv) == 2, argv

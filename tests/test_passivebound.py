@@ -190,7 +190,8 @@ def test_the_limit_of_degree_2_is_realized_and_passes_the_three_engine_crosschec
     limit is a strut like any other: MuJoCo, the fast engine and the exact response agree
     on it (isdref.crosscheck, at its own thresholds)."""
     from isdref import crosscheck
-    two = pb.bound(2, starts=3)
+    printed = pb.default_problem(reading="absolute")      # the strut below was found there
+    two = pb.bound(2, printed, starts=3)
     syn = pb.synthesize(two)
     assert syn.strut == "k1 | (k2 + c2 + b1)" and syn.max_rel_error <= pb.REALIZE_RTOL
     assert syn.J["J1"] == pytest.approx(two.J1, rel=1e-8)
@@ -199,7 +200,7 @@ def test_the_limit_of_degree_2_is_realized_and_passes_the_three_engine_crosschec
     assert verdicts and all(verdicts.values()), checks
     # the limit of degree 3: no network of at most 5 elements (bridges included) matches it;
     # Bott-Duffin realizes it with 9 elements, and the engines agree on that strut too
-    three = pb.bound(3, starts=2)
+    three = pb.bound(3, printed, starts=2)
     assert pb.synthesize(three, max_elements=5, bott_duffin=False) is None
     syn = pb.synthesize(three, max_elements=3)
     assert syn.method == "bott-duffin" and syn.max_rel_error <= pb.REALIZE_RTOL

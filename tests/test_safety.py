@@ -217,7 +217,10 @@ def test_sigterm_cleans_up(tmp_path):
     # Python runs the handler when the main thread next returns from compiled code (a numba
     # compilation or a kernel call), which on a loaded machine with cold caches can take
     # minutes: no clock here either, the per-test timeout catches a hang
-    _, err = proc.communicate()
+    try:
+        _, err = proc.communicate()
+    finally:
+        proc.kill()                                   # a no-op once it has exited
     assert proc.returncode == 143 and "terminated" in err
     assert list(tmp_path.iterdir()) == []
 

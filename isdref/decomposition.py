@@ -46,7 +46,8 @@ class Decomposition:
         ``change_pct`` and ``change_ci95_pct`` (against S0, paired per seed, %), ``J2``
         (m), ``J3`` (N) means, ``exact_J1`` (passive rows; None with the law).
     settings : dict
-        Vehicle, seeds, duration, dt, road, and where the passive optima come from.
+        Vehicle, seeds, duration, dt, road, where the passive optima come from, and
+        ``j3_bound``: the J3 bound they keep (N; None for an unconstrained search).
     """
 
     rows: list
@@ -179,7 +180,8 @@ def run(topology_result, seeds=20, duration=100.0, dt=1e-3, road=None):
               + (" and the PDD stage" if topology_result["best"].get("pdd") else
                  " (its PDD stage did not run: no 'best network + PDD' row)"))
     settings = {"vehicle": vehicle, "seeds": seeds, "duration": duration, "dt": dt,
-                "road": road.describe(), "optima": optima}
+                "road": road.describe(), "optima": optima,
+                "j3_bound": (topology_result.get("limits") or {}).get("J3")}
     return Decomposition(rows, settings)
 
 

@@ -969,12 +969,19 @@ def _decomposition_table(dec):
         "J1 95 % CI": f"{_num(r['ci95'][0])} to {_num(r['ci95'][1])}",
         "change vs S0 (%)": r["change_pct"],
         "change 95 % CI (%)": f"{r['change_ci95_pct'][0]:+.1f} to {r['change_ci95_pct'][1]:+.1f}",
-        "exact J1 (m/s^2)": r["exact_J1"]} for r in dec.rows])
+        "exact J1 (m/s^2)": r["exact_J1"], "J3 (N)": r["J3"]} for r in dec.rows])
+    bound = s["j3_bound"]
+    over = [r["label"] for r in dec.rows if bound is not None and not r["J3"] <= bound]
+    like = ("" if bound is None else
+            f" The passive optima keep J3 <= {_num(bound)} N; "
+            + (f"{len(over)} of the rows ({', '.join(over)}) exceed it, so against those the "
+               "J1 comparison is not at equal tire load (the Trade-off section compares at "
+               "equal J3)." if over else "every row keeps it."))
     return TableRef("decomposition", "Where the gain comes from: J1 of each step from the "
                     f"paper's S0 to S4 + PDD, on the same {s['seeds']} roads of "
                     f"{_num(s['duration'])} s ({s['road']}); 95 % confidence intervals of the "
                     "mean, changes paired seed by seed; exact stationary J1 of the passive "
-                    f"rows. Passive optima: {s['optima']}.", frame)
+                    f"rows; J3 the mean tire load. Passive optima: {s['optima']}.{like}", frame)
 
 
 def _sec_verdicts(res, tables):

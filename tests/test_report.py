@@ -199,6 +199,11 @@ def test_the_first_screen_says_where_the_gain_comes_from(built, results):
     assert "Where it falls short" not in lead and "Where it falls short" in rest
     for r in rows.values():
         assert r["label"].replace("|", "\\|") in findings         # Markdown escapes the bars
+    # J1 at unequal tire load is said so: the rows above the passive optima's J3 bound
+    bound = results["decomposition"]["settings"]["j3_bound"]
+    assert bound == results["topology"]["limits"]["J3"]
+    over = [r["label"] for r in rows.values() if not r["J3"] <= bound]
+    assert over and f"{len(over)} of the rows (" in findings and "not at equal tire load" in findings
     assert "best network + PDD" in rows                   # the smoke search ran its PDD stage
 
 

@@ -65,8 +65,9 @@ class DesignResult:
     min_damping_ratio : float
         Of the modes that reach the outputs, at the optimum.
     active_bounds : list of str
-        The free parameters' bounds the optimum rests on (within 1e-6 relative), as
-        ``'k1 >= 10000'`` or ``'k2 <= 10000'`` (SI units).
+        The free parameters' bounds the optimum rests on (within 1e-6 of their range),
+        as ``'k1 >= 10000'``, ``'k2 <= 10000'`` or ``'b -> 0'`` (SI units; see
+        active_bounds).
     """
 
     params: dict

@@ -101,6 +101,10 @@ class Layout:
         RK4 step of the model, s (the parasitic inertances are set for it).
     direct : tuple of str
         The inerters directly between the masses (whose inertance is the armature).
+    chained : bool
+        The flywheels are nested in one chain on the chassis (:func:`joint_map`): done
+        when an inerter that closes a loop spans two flywheels, or a wheel's flywheel and
+        the travel, since MuJoCo models no inertial coupling between kinematic branches.
     """
 
     car: quartercar.QuarterCar
@@ -112,6 +116,7 @@ class Layout:
     tendons: list
     timestep: float
     direct: tuple = ()
+    chained: bool = False
 
 
 def _fmt(x):
@@ -125,12 +130,15 @@ def _incidence(mech, real, edges):
     return [(e, real.T.T @ (rows[e.i] - rows[e.j])) for e in edges]
 
 
-def _place(coords, placed, edges, L, col):
+def _place(coords, placed, edges, L, col, first=None):
     """Give each coordinate in `coords` a flywheel through an element of `edges` whose
     incidence has exactly one unplaced coordinate (breadth first).
 
     L[c] is filled with coordinate c as a row over the joints: the element's
-    deflection d . y equals r theta for its own joint `col(e)`.
+    deflection d . y equals r theta for its own joint `col(e)` or, when the flywheels are
+    chained (`first`, the column of the chain's first flywheel), r times the flywheel's
+    absolute angle, the sum of its own hinge's and its ancestors' angles (columns
+    `first` .. `col(e)`).
     """
     tree, todo = [], set(coords)
     while todo:
@@ -142,7 +150,7 @@ def _place(coords, placed, edges, L, col):
             c = unplaced[0]
             j = col(e)
             row = np.zeros(L.shape[1])
-            row[j] = PINION_RADIUS
+            row[j if first is None else slice(first, j + 1)] = PINION_RADIUS
             for k in np.flatnonzero(d):
                 if k != c:
                     row -= d[k] * L[k]
@@ -184,7 +192,7 @@ class JointMap:
     tendons: list
 
 
-def joint_map(mech, real, edges, base, base_joints, translation, dt, housing):
+def joint_map(mech, real, edges, base, base_joints, translation, dt, housing, chained=False):
     """Map a realization onto MuJoCo joints (see the module docstring).
 
     Parameters
@@ -202,6 +210,13 @@ def joint_map(mech, real, edges, base, base_joints, translation, dt, housing):
         RK4 step, s (sets the parasitic inertances).
     housing : callable
         Edge -> the host of its flywheel (an index the caller interprets).
+    chained : bool
+        Each flywheel a body inside the one before it, all hinged about parallel axes
+        through their centres, so that every joint lies on one path from the root: a
+        flywheel's joint angle is then its angle relative to its parent, and the element's
+        deflection r times the sum of the chain's angles up to it (exact: the flywheels
+        only rotate about their common axis, so their kinetic energy is I/2 times the
+        absolute angular velocity squared).
 
     Returns
     -------
@@ -222,8 +237,9 @@ def joint_map(mech, real, edges, base, base_joints, translation, dt, housing):
         return nb - 1 + len(names)
 
     placed = set(range(ng))
-    tree_b = _place([c for c in D if c >= ng], placed, inerters, L, col)
-    tree_c = _place(F, placed, dampers, L, col)
+    first = nb if chained else None
+    tree_b = _place([c for c in D if c >= ng], placed, inerters, L, col, first)
+    tree_c = _place(F, placed, dampers, L, col, first)
     L = L[:, :nb + len(names)]
     joints = list(base_joints) + [f"theta_{n}" for n in names]
     DF = D + F
@@ -277,8 +293,14 @@ def layout(structure, values=None, r=PINION_RADIUS, dt=TIMESTEP, vehicle=None):
         raise IsdrefError("the pinion radius is fixed at PINION_RADIUS")
     car = quartercar.build(structure, values, vehicle)
     base = np.array([[1.0, 1.0], [1.0, 0.0]])           # z_s = zu + travel, z_u = zu
-    jm = joint_map(car.mech, car.real, car.edges, base, ["zu", "travel"],
-                   np.array([1.0, 0.0]), dt, _housing)
+    args = (car.mech, car.real, car.edges, base, ["zu", "travel"], np.array([1.0, 0.0]), dt)
+    jm = joint_map(*args, _housing)
+    parent = {"zu": None, "travel": "zu"}
+    parent.update({f"theta_{f.element}": "travel" if f.housing == 0 else "zu"
+                   for f in jm.flywheels})
+    chained = bool(branch_crossings(jm.joints, jm.tendons, parent, exclude=["travel"]))
+    if chained:
+        jm = joint_map(*args, lambda e: 0, chained=True)
     armature, tendons, direct = 0.0, [], []
     travel = np.eye(len(jm.joints))[1]
     for name, kind, value, coef in jm.tendons:
@@ -288,7 +310,48 @@ def layout(structure, values=None, r=PINION_RADIUS, dt=TIMESTEP, vehicle=None):
         else:
             tendons.append((name, kind, value, coef))
     return Layout(car, jm.joints, jm.nodes, jm.to_state, jm.flywheels, armature, tendons, dt,
-                  tuple(direct))
+                  tuple(direct), chained)
+
+
+def branch_crossings(joints, tendons, parent, exclude=()):
+    """The inerters among `tendons` whose joints do not all lie on one path from the root
+    of MuJoCo's kinematic tree.
+
+    MuJoCo adds a tendon's armature to the mass matrix only between joints of one
+    branch ("inertial coupling between branches is not modeled", its compiler warns),
+    so such an inerter would silently lose its coupling terms.
+
+    Parameters
+    ----------
+    joints : list of str
+    tendons : list of (name, kind, value, coefficients)
+    parent : dict
+        Joint -> the joint of its body's nearest moving ancestor (None at a root).
+    exclude : sequence of ndarray or str
+        Tendon coefficient rows that become a joint's armature instead (the quarter
+        car's inerters directly between the masses: the travel joint), by joint name.
+
+    Returns
+    -------
+    list of str
+    """
+    def path(j):
+        out = set()
+        while j is not None:
+            out.add(j)
+            j = parent[j]
+        return out
+
+    skip = [np.eye(len(joints))[joints.index(j)] for j in exclude]
+    out = []
+    for name, kind, _, coef in tendons:
+        if kind != "inerter" or any(np.allclose(coef, row, rtol=0, atol=1e-15) for row in skip):
+            continue
+        used = [joints[k] for k in np.flatnonzero(coef)]
+        deepest = max((path(j) for j in used), key=len)
+        if not all(j in deepest for j in used):
+            out.append(name)
+    return out
 
 
 def _damping_per_coordinate(dampers, n):
@@ -451,11 +514,21 @@ def _inerter_friction(root, lay, force, r):
         name = el.get("name", "")
         if name == "travel" and lay.direct:
             el.set("frictionloss", _fmt(force * len(lay.direct)))
-        elif name.startswith("theta_") and name[len("theta_"):] in inerters:
+        elif (name.startswith("theta_") and name[len("theta_"):] in inerters
+              and not lay.chained):
             el.set("frictionloss", _fmt(force * r))
         else:
             continue
         el.set("solreffriction", soft)
+    if lay.chained:        # a chained flywheel's hinge turns relative to its parent: the
+        tendon = root.find("tendon")     # friction acts on its absolute angle, a tendon
+        chain = lay.joints[2:]
+        for k, joint in enumerate(chain):
+            if joint[len("theta_"):] in inerters:
+                t = ET.SubElement(tendon, "fixed", name=f"friction_{joint[len('theta_'):]}",
+                                  frictionloss=_fmt(force), solreffriction=soft)
+                for up in chain[:k + 1]:
+                    ET.SubElement(t, "joint", joint=up, coef=_fmt(r))
     for el in root.iter("fixed"):
         if el.get("name") in loops:
             el.set("frictionloss", _fmt(force))
@@ -490,15 +563,21 @@ def _bodies(root, lay, p, r):
     ET.SubElement(chassis, "geom", name="strut", type="capsule", fromto="0 0 0 0 0 -0.6",
                   size="0.03", rgba=".7 .7 .7 .6", contype="0", conaffinity="0")
     # flywheels in joint order, so that qpos follows Layout.joints
+    # (chained: each flywheel inside the one before it, on its axis, 0.05 m along it)
     index = {f.element: f for f in lay.flywheels}
     count = {0: 0, 1: 0}
+    last = None
     for joint in lay.joints[2:]:
         f = index[joint[len("theta_"):]]
         parent, offset = (chassis, -0.25) if f.housing == 0 else (wheel, 0.25)
         inertia = f.b * r * r                                   # I = b r^2
         name = f"{'parasitic' if f.parasitic else 'flywheel'}_{f.element}"
-        fly = ET.SubElement(parent, "body", name=name,
-                            pos=f"{0.45 + 0.2 * count[f.housing]} 0 {offset}")
+        pos = f"{0.45 + 0.2 * count[f.housing]} 0 {offset}"
+        if last is not None:
+            parent, pos = last, "0 0.05 0"
+        fly = ET.SubElement(parent, "body", name=name, pos=pos)
+        if lay.chained:
+            last = fly
         count[f.housing] += 1
         ET.SubElement(fly, "joint", name=joint, type="hinge", axis="0 1 0")
         ET.SubElement(fly, "inertial", pos="0 0 0", mass=_fmt(fly_mass),

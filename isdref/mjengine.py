@@ -32,6 +32,7 @@ import contextlib
 import ctypes
 import functools
 import math
+import warnings
 
 import mujoco
 from mujoco import rollout
@@ -67,11 +68,25 @@ N_USERDATA = 13
 
 def compile_model(text):
     """An MjModel of generated MJCF, with the native callback's :data:`N_USERDATA` slots
-    (the MJCF text itself is unchanged)."""
+    (the MJCF text itself is unchanged).
+
+    Raises
+    ------
+    IsdrefError
+        When MuJoCo's compiler warns: it then builds a model other than the one written
+        (e.g. it drops the inertial coupling of a tendon's armature across kinematic
+        branches), and isdref runs no such model.
+    """
     spec = mujoco.MjSpec.from_string(text)
     spec.nuserdata = N_USERDATA
-    with control_callback(None):                # compiling runs mj_forward: no user callback
-        return spec.compile()
+    with control_callback(None), warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")         # compiling runs mj_forward: no user callback
+        model = spec.compile()
+    if caught:
+        raise IsdrefError("MuJoCo's compiler warned about the generated model ("
+                          + "; ".join(str(w.message) for w in caught)
+                          + "): isdref runs no model MuJoCo does not build as written")
+    return model
 
 
 def load(structure, values=None, dt=mjcf.TIMESTEP, vehicle=None, damper=None,

@@ -97,18 +97,6 @@ def layout(vehicle, dt=TIMESTEP):
     model = vehicle if isinstance(vehicle, vehicle_mod.VehicleModel) else \
         vehicle_mod.build(vehicle)
     v = model.vehicle
-    nc = len(v.corners)
-    direct = sorted({e.element.name for e in model.edges if e.element.kind == "inerter"
-                     and {e.i, e.j} in [{i, nc + i} for i in range(nc)]})
-    if direct:
-        # a known defect, measured and not yet understood: with an inerter straight from the
-        # body point to the wheel this model's J2 and J3 differ from the compiled engine's
-        # and the quarter car's MuJoCo model by 4 % (S1, one corner, 3 s); struts whose
-        # inerters sit behind a junction agree to 1e-12
-        raise IsdrefError(f"vehicle {v.name}: the vehicles' MuJoCo model does not yet model "
-                          f"an inerter straight from the body to the wheel ({', '.join(direct)}"
-                          f" in {v.corners[0].layout.expression!r}: J2 and J3 4 % off on S1); "
-                          "run it in the compiled engine, or a quarter car in isdref simulate")
     if v.kind == "full" and v.Ix > 2.0 * v.Iy:
         raise IsdrefError(f"vehicle {v.name}: the MJCF body needs Ix <= 2 Iy (its yaw inertia "
                           f"is Iy), got Ix {v.Ix:g}, Iy {v.Iy:g}")
@@ -118,6 +106,25 @@ def layout(vehicle, dt=TIMESTEP):
     jm = mjcf.joint_map(model.mech, model.real, model.edges, np.eye(ng), base_joints,
                         translation, dt, lambda e: _corner_of(e.element.name, v.corners))
     jm = _tree_order(jm, len(v.coords), len(v.corners))
+    body = list(BODY_JOINTS[v.kind])
+    parent = {j: (body[k - 1] if k else None) for k, j in enumerate(body)}
+    parent.update({f"zu_{c.name}": None for c in v.corners})
+    parent.update({f"theta_{f.element}": f"zu_{v.corners[f.housing].name}"
+                   for f in jm.flywheels})
+    crossing = mjcf.branch_crossings(jm.joints, jm.tendons, parent)
+    if crossing:
+        # the body and each wheel are separate kinematic trees (so that the equations of
+        # motion are exactly the linear model's), and MuJoCo adds a tendon's armature only
+        # within one branch: an inerter whose deflection spans two (a direct inerter from
+        # the body to a wheel, or a path of inerters from the one to the other) would lose
+        # its coupling (measured on S1: J2 and J3 4 % off)
+        raise IsdrefError(f"vehicle {v.name}: the vehicles' MuJoCo model cannot carry "
+                          f"inerter {', '.join(crossing)} of "
+                          f"{v.corners[0].layout.expression!r}: its deflection spans two branches "
+                          "of the model's kinematic trees (the body's and a wheel's, or two "
+                          "flywheels), and MuJoCo models no inertial coupling between "
+                          "branches; run it in the compiled engine, or a "
+                          "quarter car in isdref simulate")
     per_wheel = [sum(f.housing == i for f in jm.flywheels) for i in range(len(v.corners))]
     light = min((c.mu / n for c, n in zip(v.corners, per_wheel) if n), default=np.inf)
     return VehicleLayout(model, jm, min(mjcf.FLYWHEEL_MASS, 0.1 * light), dt)

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from isdref import crosscheck, mjcf, mjengine, quartercar
+from isdref.errors import IsdrefError
 from isdref.table2 import STRUCTURES
 from isdref.road import Road
 
@@ -155,10 +156,11 @@ def test_pruned_network_still_builds():
     assert m.nq == 2 and m.ntendon == 1
 
 
-def _fr_error(model, structure="S1"):
+def _fr_error(model, structure="S1", values=None):
     from isdref import linear
     from isdref.crosscheck import FREQS_HZ
-    ref = linear.frequency_response(quartercar.build(structure), 1000.0, FREQS_HZ)
+    ref = linear.frequency_response(quartercar.build(structure, values, "wang2024"), 1000.0,
+                                    FREQS_HZ)
     A, B, C, D = mjengine.linearize_model(model, 1000.0)
     n = A.shape[0]
     H = np.array([C @ np.linalg.solve(2j * np.pi * f * np.eye(n) - A, B)[:, 0] + D[:, 0]
@@ -186,3 +188,78 @@ def test_armature_is_exact_where_an_equality_coupling_slips():
     soft = mujoco.MjModel.from_xml_string(xml)
     assert soft.neq == 1 and soft.nq == 3
     assert _fr_error(soft) > 0.02                      # measured 6.5 % on MuJoCo 4.0.1
+
+
+# three inerters in series around two junctions: the one that closes the loop spans two
+# flywheels, so the generator nests them in one chain (mjcf.joint_map's `chained`)
+LOOPS = {"k1 | c | (b1 + (k2 | b2) + (k3 | b3))":
+         {"k1": 22000.0, "c": 1000.0, "b1": 120.0, "k2": 8000.0, "b2": 60.0, "k3": 15000.0,
+          "b3": 90.0},
+         "k1 | c | bridge(k2, b1, b2, k3, b3)":
+         {"k1": 22000.0, "c": 1000.0, "k2": 9000.0, "b1": 80.0, "b2": 50.0, "k3": 12000.0,
+          "b3": 70.0}}
+
+
+def _cross_branch_model():
+    """Two bodies in separate trees joined by a tendon with armature 30 kg."""
+    return """<mujoco><option gravity="0 0 0"/><worldbody>
+      <body><joint name="x1" type="slide"/><inertial pos="0 0 0" mass="100" diaginertia="1 1 1"/></body>
+      <body><joint name="x2" type="slide"/><inertial pos="0 0 0" mass="20" diaginertia="1 1 1"/></body>
+      </worldbody><tendon><fixed name="b" armature="30"><joint joint="x1" coef="1"/>
+      <joint joint="x2" coef="-1"/></fixed></tendon></mujoco>"""
+
+
+def test_mujoco_drops_a_tendon_armatures_coupling_across_trees_and_isdref_refuses_it():
+    # the cause of the chain below and of the vehicles' refusal: the mass matrix should be
+    # [[130, -30], [-30, 50]]; MuJoCo keeps the diagonal only (and warns). When a MuJoCo
+    # release models the coupling, this test fails: the refusals can then go
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        m = mujoco.MjModel.from_xml_string(_cross_branch_model())
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    full = np.zeros((2, 2))
+    for k in range(2):                            # M e_k (mj_fullM's signature changed in 4)
+        column = np.zeros(2)
+        mujoco.mj_mulM(m, d, column, np.eye(2)[k].copy())
+        full[:, k] = column
+    assert full[0, 0] == 130.0 and full[1, 1] == 50.0 and full[0, 1] == 0.0
+    with pytest.raises(IsdrefError, match="compiler warned.*inertial coupling between"):
+        mjengine.compile_model(_cross_branch_model())
+
+
+@pytest.mark.parametrize("expression", sorted(LOOPS))
+def test_an_inerter_closing_a_loop_across_flywheels_is_exact(expression):
+    # before the chain, MuJoCo dropped its coupling: frequency response 8 (800 %) off,
+    # J1 61 % off against the exact response; now round-off, as any other strut
+    lay = mjcf.layout(expression, LOOPS[expression], vehicle="wang2024")
+    assert lay.chained
+    model = mjengine.compile_model(mjcf.generate(expression, LOOPS[expression],
+                                                 vehicle="wang2024"))
+    assert _fr_error(model, expression, LOOPS[expression]) < 1e-8
+    # every flywheel in one chain on the chassis, its inertia still I = b r^2
+    names = [model.body(i).name for i in range(model.nbody)]
+    chain = [n for n in names if n.startswith("flywheel_")]
+    for up, down in zip(chain, chain[1:]):
+        assert model.body(int(model.body_parentid[model.body(down).id])).name == up
+    assert model.body(int(model.body_parentid[model.body(chain[0]).id])).name == "chassis"
+    assert model.body_subtreemass[model.body("chassis").id] == pytest.approx(
+        quartercar.build(expression, LOOPS[expression], "wang2024").params["ms"], rel=1e-15)
+
+
+def test_a_chained_model_runs_as_the_unchained_one_with_and_without_friction(monkeypatch):
+    # S2's single flywheel needs no chain; forced into one it must be the same car (a
+    # chain of one: hinge and friction tendon over one joint)
+    t = np.arange(3001) * 1e-3
+    z = 0.01 * np.sin(2 * np.pi * 1.3 * t)
+    plain = [mjengine.simulate_path("S2", z, 1e-3, "passive", inerter_friction=f)[0]
+             for f in (0.0, 20.0)]
+    monkeypatch.setattr(mjcf, "branch_crossings", lambda *a, **k: ["forced"])
+    assert mjcf.layout("S2").chained
+    assert 'name="friction_b"' in mjcf.generate("S2", inerter_friction=20.0)
+    chained = [mjengine.simulate_path("S2", z, 1e-3, "passive", inerter_friction=f)[0]
+               for f in (0.0, 20.0)]
+    scale = np.max(np.abs(plain[0]))
+    assert np.max(np.abs(chained[0] - plain[0])) <= 1e-12 * scale
+    assert np.max(np.abs(chained[1] - plain[1])) <= 1e-9 * scale

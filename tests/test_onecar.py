@@ -175,13 +175,15 @@ def test_one_rule_for_a_controlled_dampers_range_on_every_car(layout, kept):
 
 
 def test_the_vehicles_mujoco_model_refuses_an_inerter_straight_across_a_strut():
-    # a known defect (J2, J3 4 % off on S1): refused, not run; the compiled engine runs it
+    # body and wheels are separate kinematic trees, and MuJoCo drops a tendon armature's
+    # coupling between trees (tests/test_mjcf.py): refused, not run (it ran 4 % off in J2
+    # and J3 on S1); the compiled engine runs it
     from isdref import vehiclemjcf
     for structure in ("S1", "k1 | c | (b | c2)"):
         values = {"k1": 22000.0, "c": 1000.0, "b": 300.0, "c2": 500.0} \
             if structure != "S1" else None
         _, one = _one_corner(structure, values)
-        with pytest.raises(IsdrefError, match="inerter straight from the body to the wheel"):
+        with pytest.raises(IsdrefError, match=r"cannot carry inerter b .*spans two branches"):
             vehiclemjcf.layout(one)
     _, s3 = _one_corner("S3")                      # its inerter sits behind a junction
     assert vehiclemjcf.layout(s3).joints

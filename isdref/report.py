@@ -19,6 +19,7 @@ existing DIR must be an isdref report (see :mod:`isdref.outdir`).
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import html
 import math
@@ -30,6 +31,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from concurrent.futures import ThreadPoolExecutor
 from importlib import metadata, resources
 from pathlib import Path
 
@@ -64,6 +66,8 @@ PROFILES = {
                                top=1, budget=30, seeds=(0,), duration=5.0, band_seeds=2,
                                bound_starts=1),
               "nonlinear": dict(seeds=2, duration=4.0, warmup=1.0),
+              "inerter": dict(frictions=(5.0, 20.0, 100.0)),
+              "tuned": dict(taus=(0.0, 0.015, 0.04)),
               "tradeoff": dict(points=5, networks=1)},
     "quick": {"table2": dict(seeds=20, duration=100.0),
               "fig4": dict(n_cmax=21, n_cmin=11, seeds=2, duration=50.0),
@@ -75,6 +79,8 @@ PROFILES = {
               "vehicle": dict(seeds=(0, 1, 2, 3), duration=30.0, warmup=5.0),
               "topology": dict(max_elements=3, starts=4, stage="linear", scheduler="local"),
               "nonlinear": dict(seeds=4, duration=50.0, warmup=5.0),
+              "inerter": dict(frictions=(5.0, 20.0, 100.0)),
+              "tuned": dict(taus=(0.0, 0.015, 0.04)),
               "tradeoff": dict(points=8, networks=2)},
     "full": {"table2": dict(seeds=100, duration=200.0),
              "fig4": dict(n_cmax=41, n_cmin=21, seeds=8, duration=200.0),
@@ -86,6 +92,8 @@ PROFILES = {
              "vehicle": dict(seeds=tuple(range(8)), duration=120.0, warmup=5.0),
              "topology": dict(max_elements=5, starts=4, stage="pdd", scheduler="local"),
              "nonlinear": dict(seeds=10, duration=100.0, warmup=5.0),
+             "inerter": dict(frictions=nonlinear.FRICTIONS),
+             "tuned": dict(taus=nonlinear.TAUS),
              "tradeoff": dict(points=12, networks=3)},
 }
 
@@ -238,39 +246,42 @@ def build(profile="quick", stages=None):
     stages = stages or _Stages(STAGES)
     res = {"provenance": _provenance(profile), "interpretations": INTERPRETATIONS}
     road = Road()
-    stages.start("linear reference")
-    res["linear"] = [linear.summary(n, {}, None, road) for n in table2.STRUCTURES]
-    stages.start("cross-validation")
-    res["crosscheck"] = crosscheck.run(**cfg["crosscheck"])
-    stages.start("Table 2 regression")
-    t2 = table2.evaluate(**cfg["table2"])
-    res["table2"] = t2
-    stages.start("Figure 4")
-    d4 = figures.fig4_data(**cfg["fig4"])
-    stages.start("Figures 5-7")
-    ds = figures.spectra_data(**cfg["spectra"])
-    stages.start("controller comparison")
-    ctrl = figures.controllers_data(**cfg["controllers"])
-    res["controllers"] = ctrl
-    stages.start("where linearity ends")
-    res["nonlinear"] = {"lag": nonlinear.lag_study(**cfg["nonlinear"]).to_dict(),
-                        "liftoff": nonlinear.liftoff_study(**cfg["nonlinear"]).to_dict(),
-                        "inerter": nonlinear.inerter_study(**cfg["nonlinear"]).to_dict(),
-                        "bump": nonlinear.bump_study().to_dict(),
-                        "tuned": nonlinear.tuned_study(**cfg["nonlinear"]).to_dict()}
-    stages.start("design problem")
-    res["design"] = design_problem(**cfg["design"])
-    stages.start("standard layouts")
-    res["standard_layouts"] = standard.run(**cfg["standard"])
-    stages.start("full vehicle")
-    res["full_vehicle"] = fullvehicle.run(**cfg["vehicle"])
-    res["full_vehicle_verdict"] = dict(zip(("word", "text"),
-                                           fullvehicle.verdict(res["full_vehicle"])))
-    res["vehicle_crosscheck"] = crosscheck.check_vehicle(
-        vehicle.build(vehiclemjcf.example(fullvehicle.VEHICLE, "S4")), law="pdd",
-        duration=cfg["crosscheck"]["duration"])
-    stages.start("topology search")
-    res["topology"] = _topology(**cfg["topology"])
+    with _topology_beside(**cfg["topology"]) as topology_result:
+        stages.start("linear reference")
+        res["linear"] = [linear.summary(n, {}, None, road) for n in table2.STRUCTURES]
+        stages.start("cross-validation")
+        res["crosscheck"] = crosscheck.run(**cfg["crosscheck"])
+        stages.start("Table 2 regression")
+        t2 = table2.evaluate(**cfg["table2"])
+        res["table2"] = t2
+        stages.start("Figure 4")
+        d4 = figures.fig4_data(**cfg["fig4"])
+        stages.start("Figures 5-7")
+        ds = figures.spectra_data(**cfg["spectra"])
+        stages.start("controller comparison")
+        ctrl = figures.controllers_data(**cfg["controllers"])
+        res["controllers"] = ctrl
+        stages.start("where linearity ends")
+        res["nonlinear"] = {"lag": nonlinear.lag_study(**cfg["nonlinear"]).to_dict(),
+                            "liftoff": nonlinear.liftoff_study(**cfg["nonlinear"]).to_dict(),
+                            "inerter": nonlinear.inerter_study(**cfg["nonlinear"],
+                                                               **cfg["inerter"]).to_dict(),
+                            "bump": nonlinear.bump_study().to_dict(),
+                            "tuned": nonlinear.tuned_study(**cfg["nonlinear"],
+                                                           **cfg["tuned"]).to_dict()}
+        stages.start("design problem")
+        res["design"] = design_problem(**cfg["design"])
+        stages.start("standard layouts")
+        res["standard_layouts"] = standard.run(**cfg["standard"])
+        stages.start("full vehicle")
+        res["full_vehicle"] = fullvehicle.run(**cfg["vehicle"])
+        res["full_vehicle_verdict"] = dict(zip(("word", "text"),
+                                               fullvehicle.verdict(res["full_vehicle"])))
+        res["vehicle_crosscheck"] = crosscheck.check_vehicle(
+            vehicle.build(vehiclemjcf.example(fullvehicle.VEHICLE, "S4")), law="pdd",
+            duration=cfg["crosscheck"]["duration"])
+        stages.start("topology search")
+        res["topology"] = topology_result()
     stages.start("gain decomposition")
     res["decomposition"] = decomposition.run(res["topology"], **cfg["table2"]).to_dict()
     stages.start("trade-off")
@@ -318,9 +329,26 @@ def _study_figures(res):
     return figs
 
 
-def _topology(stage, scheduler, **settings):
-    """The topology search of the report: eq. 23 under :data:`isdref.paper.DEFAULT_READING`."""
-    return topology.run(topology.Settings(**settings), stage, scheduler)
+@contextlib.contextmanager
+def _topology_beside(stage, scheduler, **settings):
+    """The topology search of the report (eq. 23 under :data:`isdref.paper.DEFAULT_READING`),
+    started at once on a LocalCluster so that it runs beside the stages before its own,
+    which leave a core idle part of the time; a serial search runs in its own stage.
+
+    Yields
+    ------
+    callable
+        Waits for the search and returns its result (:func:`isdref.topology.run`).
+    """
+    s = topology.Settings(**settings)
+    if scheduler == "serial":
+        yield lambda: topology.run(s, stage, "serial")
+        return
+    # the pool exits last: on an error in another stage the cluster closes first, which
+    # ends the search's futures, and the pool then waits only for that
+    with ThreadPoolExecutor(1) as pool, topology.client(scheduler) as dask:
+        search = pool.submit(topology.run, s, stage, dask.scheduler.address)
+        yield search.result
 
 
 def _record_time(res, stages):
@@ -1825,6 +1853,16 @@ def _settings_text(settings):
                      for k, v in settings.items())
 
 
+def _beside_note(res):
+    """How to read the topology search's row when it ran beside the other stages."""
+    t = res.get("topology")
+    if not t or res["provenance"]["settings"]["topology"]["scheduler"] == "serial":
+        return ""
+    return (" The topology search starts with the report on worker processes and runs beside "
+            "the stages before its own: its row gives the wait for it and its workers' CPU "
+            f"time; the search itself took {t['seconds']['total']:.0f} s of wall time.")
+
+
 def _sec_provenance(res, tables):
     prov = res["provenance"]
     settings = pd.DataFrame([{"study": k, "settings": _settings_text(v)}
@@ -1850,7 +1888,8 @@ def _sec_provenance(res, tables):
                                     settings),
                            TableRef("stages", "Wall and CPU time of each stage on this machine "
                                     "(CPU: this process and its finished worker processes; "
-                                    "writing the documents and the PDF not included).", times),
+                                    "writing the documents and the PDF not included)."
+                                    + _beside_note(res), times),
                            TableRef("environment", "Source, machine and software.",
                                     pd.DataFrame(env))))
 
@@ -2017,7 +2056,11 @@ def _profile_note(profile):
 
 
 def _setting(name, v):
-    """A setting for the profile note: seed tuples as their count, durations in s."""
+    """A setting for the profile note: seed tuples as their count, grids (friction N, lag
+    in ms) by their values, durations in s."""
+    if name in ("frictions", "taus"):
+        scale, unit = (1.0, "N") if name == "frictions" else (1e3, "ms")
+        return f"{', '.join(_num(scale * x) for x in v)} {unit}"
     if isinstance(v, (list, tuple)):
         return _num(len(v))
     text = v if isinstance(v, str) else _num(v)

@@ -635,21 +635,40 @@ def passive_limits(rows, bound_rows):
     return out
 
 
-def _bounds(dask, store, settings):
-    """The passive limits of degrees 1 .. max_elements, from the store or computed."""
+def _start_bounds(dask, store, settings):
+    """Start the passive limits of degrees 1 .. max_elements that are not in the store; on
+    Dask they run beside the search's stages (they do not depend on them), the highest
+    degree, the longest, first.
+
+    Returns
+    -------
+    callable
+        Waits for them and returns their rows, degree 1 first.
+    """
     if settings.bound_starts == 0:
-        return []
+        return list
     key = settings.key("linear")
     done = store.done(key, "bound")
-    todo = [(settings, n) for n in range(1, settings.max_elements + 1)
+    todo = [(settings, n) for n in range(settings.max_elements, 0, -1)
             if f"degree {n}" not in done]
+    futures = [] if dask is None else [dask.submit(_single_threaded, bound_task, *a,
+                                                   pure=False) for a in todo]
 
-    def keep(row):
-        store.put(key, "bound", row)
-        done[row["expression"]] = row
+    def finish():
+        def keep(row):
+            store.put(key, "bound", row)
+            done[row["expression"]] = row
 
-    _map(dask, bound_task, todo, keep)
-    return [done[f"degree {n}"] for n in range(1, settings.max_elements + 1)]
+        if dask is None:
+            for a in todo:
+                keep(_single_threaded(bound_task, *a))
+        else:
+            from distributed import as_completed
+            for fut in as_completed(futures):
+                keep(fut.result())
+        return [done[f"degree {n}"] for n in range(1, settings.max_elements + 1)]
+
+    return finish
 
 
 # --- stage 2 ------------------------------------------------------------------------
@@ -1073,6 +1092,7 @@ def run(settings, stage="linear", scheduler=None, workers=None, store=None, prog
     seconds, resumed = {}, {}
     try:
         with client(scheduler, workers) as dask:
+            bounds = _start_bounds(dask, st, settings)
             t = time.perf_counter()
             lin, resumed["linear"] = _run_stage(dask, st, settings, "linear", linear_task,
                                                 [baseline, *cands], progress,
@@ -1083,7 +1103,7 @@ def run(settings, stage="linear", scheduler=None, workers=None, store=None, prog
             seconds["widened"] = time.perf_counter() - t
             lin = _rank(lin + wide)
             t = time.perf_counter()
-            bound_rows = _bounds(dask, st, settings)
+            bound_rows = bounds()          # the wait for them beyond the stages above
             seconds["bound"] = time.perf_counter() - t
             out = {"settings": asdict(settings), "stage": stage,
                    "counts": counts(settings, cands),

@@ -43,6 +43,7 @@ from pathlib import Path
 import numpy as np
 
 from . import networks, realize, registry
+from ._jit import njit
 from .errors import IsdrefError
 
 G = 9.80665                  # m/s^2, standard gravity (the static tyre load of lift-off)
@@ -681,11 +682,30 @@ def track_paths(road, n_steps, dt, rng, kind, tracks=1, track=1.5, pre=0):
     x = np.linalg.cholesky(P) @ rng.standard_normal(4)
     out = np.empty((2, n + 1))
     noise = rng.standard_normal((n, 4)) @ Lq.T
-    for k in range(n + 1):
-        out[:, k] = C @ x
-        if k < n:
-            x = F @ x + noise[k]
+    _track_recursion(F, C, x, noise, out)
     return out
+
+
+@njit(cache=True)
+def _track_recursion(F, C, x, noise, out):
+    """out[:, k] = C x_k and x_(k+1) = F x_k + noise[k], k = 0 .. n (track_paths' exact
+    discretization), the sums in index order."""
+    n, m = noise.shape
+    x = x.copy()
+    y = np.empty(m)
+    for k in range(n + 1):
+        for i in range(C.shape[0]):
+            acc = 0.0
+            for j in range(m):
+                acc += C[i, j] * x[j]
+            out[i, k] = acc
+        if k < n:
+            for i in range(m):
+                acc = 0.0
+                for j in range(m):
+                    acc += F[i, j] * x[j]
+                y[i] = acc + noise[k, i]
+            x[:] = y
 
 
 def bump(n_steps, dt, speed, tracks=1, pre=0, height=0.1, length=5.0, start=1.0):

@@ -284,6 +284,23 @@ def test_correlated_tracks_have_the_stated_coherence():
                              / (2 * math.pi)) == pytest.approx(0.5)
 
 
+def test_the_compiled_track_recursion_is_the_state_space_recursion():
+    # vehicle._track_recursion (numba) against the recursion written with numpy: they sum
+    # in different orders, so they agree to round-off, not bit for bit
+    rng = np.random.default_rng(7)
+    F, C = rng.normal(size=(4, 4)) * 0.4, rng.normal(size=(2, 4))
+    x0, noise = rng.normal(size=4), rng.normal(size=(500, 4))
+    out, start = np.empty((2, 501)), x0.copy()
+    vehicle._track_recursion(F, C, x0, noise, out)
+    assert np.array_equal(x0, start)                   # the caller's state is left alone
+    want, x = np.empty((2, 501)), x0.copy()
+    for k in range(501):
+        want[:, k] = C @ x
+        if k < 500:
+            x = F @ x + noise[k]
+    assert np.max(np.abs(out - want)) <= 1e-13 * np.max(np.abs(want))
+
+
 def test_bump_is_the_half_cosine():
     z = vehicle.bump(3000, 1e-3, 10.0, 2, pre=0, height=0.08, length=4.0, start=1.0)
     assert z.shape == (2, 3001) and np.all(z[0] == z[1])

@@ -19,7 +19,6 @@ existing DIR must be an isdref report (see :mod:`isdref.outdir`).
 """
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import html
 import math
@@ -31,7 +30,6 @@ import subprocess
 import sys
 import tempfile
 import time
-from concurrent.futures import ThreadPoolExecutor
 from importlib import metadata, resources
 from pathlib import Path
 
@@ -246,42 +244,41 @@ def build(profile="quick", stages=None):
     stages = stages or _Stages(STAGES)
     res = {"provenance": _provenance(profile), "interpretations": INTERPRETATIONS}
     road = Road()
-    with _topology_beside(**cfg["topology"]) as topology_result:
-        stages.start("linear reference")
-        res["linear"] = [linear.summary(n, {}, None, road) for n in table2.STRUCTURES]
-        stages.start("cross-validation")
-        res["crosscheck"] = crosscheck.run(**cfg["crosscheck"])
-        stages.start("Table 2 regression")
-        t2 = table2.evaluate(**cfg["table2"])
-        res["table2"] = t2
-        stages.start("Figure 4")
-        d4 = figures.fig4_data(**cfg["fig4"])
-        stages.start("Figures 5-7")
-        ds = figures.spectra_data(**cfg["spectra"])
-        stages.start("controller comparison")
-        ctrl = figures.controllers_data(**cfg["controllers"])
-        res["controllers"] = ctrl
-        stages.start("where linearity ends")
-        res["nonlinear"] = {"lag": nonlinear.lag_study(**cfg["nonlinear"]).to_dict(),
-                            "liftoff": nonlinear.liftoff_study(**cfg["nonlinear"]).to_dict(),
-                            "inerter": nonlinear.inerter_study(**cfg["nonlinear"],
-                                                               **cfg["inerter"]).to_dict(),
-                            "bump": nonlinear.bump_study().to_dict(),
-                            "tuned": nonlinear.tuned_study(**cfg["nonlinear"],
-                                                           **cfg["tuned"]).to_dict()}
-        stages.start("design problem")
-        res["design"] = design_problem(**cfg["design"])
-        stages.start("standard layouts")
-        res["standard_layouts"] = standard.run(**cfg["standard"])
-        stages.start("full vehicle")
-        res["full_vehicle"] = fullvehicle.run(**cfg["vehicle"])
-        res["full_vehicle_verdict"] = dict(zip(("word", "text"),
-                                               fullvehicle.verdict(res["full_vehicle"])))
-        res["vehicle_crosscheck"] = crosscheck.check_vehicle(
-            vehicle.build(vehiclemjcf.example(fullvehicle.VEHICLE, "S4")), law="pdd",
-            duration=cfg["crosscheck"]["duration"])
-        stages.start("topology search")
-        res["topology"] = topology_result()
+    stages.start("linear reference")
+    res["linear"] = [linear.summary(n, {}, None, road) for n in table2.STRUCTURES]
+    stages.start("cross-validation")
+    res["crosscheck"] = crosscheck.run(**cfg["crosscheck"])
+    stages.start("Table 2 regression")
+    t2 = table2.evaluate(**cfg["table2"])
+    res["table2"] = t2
+    stages.start("Figure 4")
+    d4 = figures.fig4_data(**cfg["fig4"])
+    stages.start("Figures 5-7")
+    ds = figures.spectra_data(**cfg["spectra"])
+    stages.start("controller comparison")
+    ctrl = figures.controllers_data(**cfg["controllers"])
+    res["controllers"] = ctrl
+    stages.start("where linearity ends")
+    res["nonlinear"] = {"lag": nonlinear.lag_study(**cfg["nonlinear"]).to_dict(),
+                        "liftoff": nonlinear.liftoff_study(**cfg["nonlinear"]).to_dict(),
+                        "inerter": nonlinear.inerter_study(**cfg["nonlinear"],
+                                                           **cfg["inerter"]).to_dict(),
+                        "bump": nonlinear.bump_study().to_dict(),
+                        "tuned": nonlinear.tuned_study(**cfg["nonlinear"],
+                                                       **cfg["tuned"]).to_dict()}
+    stages.start("design problem")
+    res["design"] = design_problem(**cfg["design"])
+    stages.start("standard layouts")
+    res["standard_layouts"] = standard.run(**cfg["standard"])
+    stages.start("full vehicle")
+    res["full_vehicle"] = fullvehicle.run(**cfg["vehicle"])
+    res["full_vehicle_verdict"] = dict(zip(("word", "text"),
+                                           fullvehicle.verdict(res["full_vehicle"])))
+    res["vehicle_crosscheck"] = crosscheck.check_vehicle(
+        vehicle.build(vehiclemjcf.example(fullvehicle.VEHICLE, "S4")), law="pdd",
+        duration=cfg["crosscheck"]["duration"])
+    stages.start("topology search")
+    res["topology"] = _topology(**cfg["topology"])
     stages.start("gain decomposition")
     res["decomposition"] = decomposition.run(res["topology"], **cfg["table2"]).to_dict()
     stages.start("trade-off")
@@ -329,26 +326,9 @@ def _study_figures(res):
     return figs
 
 
-@contextlib.contextmanager
-def _topology_beside(stage, scheduler, **settings):
-    """The topology search of the report (eq. 23 under :data:`isdref.paper.DEFAULT_READING`),
-    started at once on a LocalCluster so that it runs beside the stages before its own,
-    which leave a core idle part of the time; a serial search runs in its own stage.
-
-    Yields
-    ------
-    callable
-        Waits for the search and returns its result (:func:`isdref.topology.run`).
-    """
-    s = topology.Settings(**settings)
-    if scheduler == "serial":
-        yield lambda: topology.run(s, stage, "serial")
-        return
-    # the pool exits last: on an error in another stage the cluster closes first, which
-    # ends the search's futures, and the pool then waits only for that
-    with ThreadPoolExecutor(1) as pool, topology.client(scheduler) as dask:
-        search = pool.submit(topology.run, s, stage, dask.scheduler.address)
-        yield search.result
+def _topology(stage, scheduler, **settings):
+    """The topology search of the report: eq. 23 under :data:`isdref.paper.DEFAULT_READING`."""
+    return topology.run(topology.Settings(**settings), stage, scheduler)
 
 
 def _record_time(res, stages):
@@ -1853,16 +1833,6 @@ def _settings_text(settings):
                      for k, v in settings.items())
 
 
-def _beside_note(res):
-    """How to read the topology search's row when it ran beside the other stages."""
-    t = res.get("topology")
-    if not t or res["provenance"]["settings"]["topology"]["scheduler"] == "serial":
-        return ""
-    return (" The topology search starts with the report on worker processes and runs beside "
-            "the stages before its own: its row gives the wait for it and its workers' CPU "
-            f"time; the search itself took {t['seconds']['total']:.0f} s of wall time.")
-
-
 def _sec_provenance(res, tables):
     prov = res["provenance"]
     settings = pd.DataFrame([{"study": k, "settings": _settings_text(v)}
@@ -1888,8 +1858,7 @@ def _sec_provenance(res, tables):
                                     settings),
                            TableRef("stages", "Wall and CPU time of each stage on this machine "
                                     "(CPU: this process and its finished worker processes; "
-                                    "writing the documents and the PDF not included)."
-                                    + _beside_note(res), times),
+                                    "writing the documents and the PDF not included).", times),
                            TableRef("environment", "Source, machine and software.",
                                     pd.DataFrame(env))))
 

@@ -214,28 +214,6 @@ def test_dask_localcluster_equals_serial_bit_for_bit(serial):
     assert _timeless(res) == _timeless(serial)
 
 
-def _small_settings():
-    import dataclasses
-    return {f.name: getattr(SMALL, f.name) for f in dataclasses.fields(SMALL)}
-
-
-def test_the_reports_search_beside_its_other_stages_equals_serial(serial):
-    # the report starts the search on a LocalCluster before its other stages and waits for
-    # it at its own stage: the same bits as the serial search
-    from isdref import report
-    with report._topology_beside("linear", None, **_small_settings()) as result:
-        assert np.isfinite(topology.s0_exact(SMALL.road, SMALL.vehicle)[0])   # other work
-        res = result()
-    assert _timeless(res) == _timeless(serial)
-
-
-def test_an_error_beside_the_reports_search_ends_it():
-    from isdref import report
-    with pytest.raises(RuntimeError, match="another stage failed"):
-        with report._topology_beside("linear", None, **_small_settings()):
-            raise RuntimeError("another stage failed")
-
-
 _KILLED_AT_ROW = ("import os, signal, sys\n"
                   "from isdref import topology\n"
                   "from isdref.cli import main\n"

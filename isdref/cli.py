@@ -1106,7 +1106,8 @@ def make_parser():
                         "embedded LocalCluster, one worker per core)")
     p.add_argument("--workers", type=_positive_int, help="LocalCluster workers (one per core)")
     p.add_argument("--store", metavar="PATH",
-                   help="SQLite checkpoint: finished networks are kept, a rerun resumes")
+                   help="SQLite checkpoint: finished networks are kept, a rerun of the same "
+                        "settings by the same isdref build resumes")
     p.add_argument("--series-parallel", action="store_true",
                    help="search series-parallel networks only (default: bridges too, from 5 "
                         "elements; needed above 6 elements, where bridges are not enumerated)")

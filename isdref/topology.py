@@ -44,6 +44,7 @@ identical bit for bit to a serial run. Rows are checkpointed to an SQLite store.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -55,6 +56,7 @@ import time
 import zlib
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
 
 import numpy as np
 
@@ -74,6 +76,17 @@ _PRESENT = 1e-2                # random starts: elements of T in their upper two
 _REMOVED = design.MIN_FRACTION  # inherited starts: the removed element at its lower bound
 _TABLE = "isdref_topology"
 SCHEDULER_TIMEOUT_S = 5.0       # connecting to a user's Dask scheduler gives up after this
+
+
+@functools.cache
+def code_digest():
+    """Hex digest (16 digits) of the isdref package's Python sources and parameter files
+    (layouts, vehicles, the paper's tables), by path."""
+    root = Path(__file__).resolve().parent
+    h = hashlib.sha256()
+    for path in sorted(p for suffix in ("*.py", "*.toml") for p in root.rglob(suffix)):
+        h.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()[:16]
 
 
 @dataclass(frozen=True)
@@ -176,13 +189,15 @@ class Settings:
         object.__setattr__(self, "seeds", tuple(int(s) for s in self.seeds))
 
     def key(self, stage):
-        """Hash of the settings that a stage's rows depend on (and isdref's version)."""
+        """Hash of the settings that a stage's rows depend on, of isdref's version and of
+        its sources (:func:`code_digest`: a store never resumes rows that other code
+        computed, whose fields or numbers may differ)."""
         linear = ("max_elements", "max_inerters", "max_dampers", "max_springs", "reading",
                   "fixed_c", "starts", "seed", "road", "constrained", "bound_starts",
                   "vehicle", "k1_bounds", "bridges")
         used = [f.name for f in fields(self) if stage == "pdd" or f.name in linear]
         values = asdict(self)
-        text = json.dumps({"version": __version__, "stage": stage,
+        text = json.dumps({"version": __version__, "code": code_digest(), "stage": stage,
                            **{n: values[n] for n in used}}, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -1063,7 +1078,8 @@ def run(settings, stage="linear", scheduler=None, workers=None, store=None, prog
         See :func:`client`.
     workers : int, optional
     store : str or Path, optional
-        SQLite checkpoint; a rerun with the same settings resumes from it.
+        SQLite checkpoint; a rerun with the same settings by the same isdref build (its
+        version, sources and parameter files: :meth:`Settings.key`) resumes from it.
     progress : bool
         A progress bar on a terminal.
 

@@ -458,3 +458,22 @@ def test_a_bounded_optimum_asks_for_the_networks_with_a_redundant_parameter_too(
     assert "one parameter too many" in found["k2 + (k3 | (k4 + c2))"]["because"]
     interior = {**row, "params": {**row["params"], "k2": 5e3}}
     assert topology.widened(s, [interior], set()) == []
+
+
+def test_a_store_never_resumes_rows_that_other_code_computed(tmp_path, monkeypatch):
+    # the store's key holds a digest of isdref's sources and parameter files: rows that
+    # another build wrote (whose fields or numbers may differ) are searched again
+    s = topology.Settings(max_elements=1, starts=1, bound_starts=0, reading="absolute")
+    key = s.key("linear")
+    store = topology.Store(tmp_path / "search.sqlite")
+    store.put(key, "linear", {"expression": "k2", "J1": 1.5})
+    assert "k2" in store.done(key, "linear")
+    store.close()
+    monkeypatch.setattr(topology, "code_digest", lambda: "another build")
+    other = s.key("linear")
+    assert other != key
+    store = topology.Store(tmp_path / "search.sqlite")
+    assert store.done(other, "linear") == {}
+    store.close()
+    monkeypatch.undo()
+    assert len(topology.code_digest()) == 16 and s.key("linear") == key

@@ -18,7 +18,10 @@ every isdref engine):
   measures what it costs against the exact reference;
 * an inerter directly between the masses is the armature b of the ``travel``
   joint; any other inerter that closes a loop is a fixed tendon with that
-  armature (exact);
+  armature (exact within one kinematic branch, the only place MuJoCo adds a tendon's
+  armature: where such an inerter would span two flywheels, or a wheel's flywheel and the
+  travel, every flywheel is nested in one chain on the chassis, ``joint_map``'s
+  `chained`);
 * every spring (k1 included) is a fixed tendon with ``stiffness = k``, every damper
   inside the network a fixed tendon with ``damping = c``, each with coefficients
   over the joints such that its length is the element's deflection; massless
@@ -327,9 +330,9 @@ def branch_crossings(joints, tendons, parent, exclude=()):
     tendons : list of (name, kind, value, coefficients)
     parent : dict
         Joint -> the joint of its body's nearest moving ancestor (None at a root).
-    exclude : sequence of ndarray or str
-        Tendon coefficient rows that become a joint's armature instead (the quarter
-        car's inerters directly between the masses: the travel joint), by joint name.
+    exclude : sequence of str
+        Joints whose own coefficient row makes a tendon a joint's armature instead (the
+        quarter car's inerters directly between the masses: the travel joint).
 
     Returns
     -------
@@ -499,7 +502,9 @@ def _inerter_friction(root, lay, force, r):
     MuJoCo's ``frictionloss`` on the degree of freedom that carries its inertance: the
     flywheel's hinge (a torque, force * r, since its angle times r is the deflection),
     the tendon of an inerter that closes a loop (a force), or the travel joint for the
-    inerters directly between the masses (their forces add). The friction is MuJoCo's
+    inerters directly between the masses (their forces add); on chained flywheels, whose
+    hinges turn relative to their parents, a tendon ``friction_<inerter>`` over the
+    flywheel's absolute angle (a force). The friction is MuJoCo's
     soft dry-friction constraint: while it sticks, the slip decays with the constraint's
     time constant (``solreffriction``, FRICTION_STEPS steps, the least MuJoCo advises)
     instead of stopping at once; against an event-located stick-slip reference this

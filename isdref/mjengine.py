@@ -82,9 +82,16 @@ def compile_model(text):
     with control_callback(None), warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")         # compiling runs mj_forward: no user callback
         model = spec.compile()
-    if caught:
+    # MuJoCo's compiler warns as a UserWarning raised here; any other warning caught meanwhile
+    # (another thread's) is passed on as it was
+    mine = [w for w in caught if issubclass(w.category, UserWarning)
+            and w.filename == __file__]
+    for w in caught:
+        if w not in mine:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    if mine:
         raise IsdrefError("MuJoCo's compiler warned about the generated model ("
-                          + "; ".join(str(w.message) for w in caught)
+                          + "; ".join(str(w.message) for w in mine)
                           + "): isdref runs no model MuJoCo does not build as written")
     return model
 

@@ -1994,7 +1994,8 @@ def _meta(res):
     return (f"Profile **{prov['profile']}**, built {prov['created']} in "
             f"{prov['seconds']:.0f} s wall ({prov['cpu_seconds']:.0f} s CPU on "
             f"{prov['machine']['cpu_count']} cores{loads}) from commit {commit}. "
-            f"{_profile_note(prov['profile'])}Every number and sentence below is generated "
+            f"{_profile_note(prov['profile'], prov['settings'])}Every number and sentence below "
+            "is generated "
             "from `results.json`." + _rendered_note(prov))
 
 
@@ -2006,15 +2007,22 @@ def _rendered_note(prov):
                              "was recomputed.")
 
 
-def _profile_note(profile):
-    """What a profile other than 'full' leaves out, study by study, from :data:`PROFILES`."""
+def _profile_note(profile, settings=None):
+    """What a profile other than 'full' leaves out, study by study: its `settings` (those a
+    report's results were computed with; default :data:`PROFILES`) against the full
+    profile's."""
     if profile == "full":
         return ""
-    full, mine = PROFILES["full"], PROFILES[profile]
+    full, mine = PROFILES["full"], settings or PROFILES[profile]
+
+    def plain(v):                      # a setting as results.json holds it (lists, not tuples)
+        return [plain(x) for x in v] if isinstance(v, (list, tuple)) else v
+
     parts = []
-    for study, settings in mine.items():
-        diff = [f"{k} {_setting(k, v)} (full: {_setting(k, full[study][k])})"
-                for k, v in settings.items() if k in full[study] and full[study][k] != v]
+    for study, given in mine.items():
+        ref = full.get(study, {})
+        diff = [f"{k} {_setting(k, v)} (full: {_setting(k, ref[k])})"
+                for k, v in given.items() if k in ref and plain(ref[k]) != plain(v)]
         if diff:
             parts.append(f"{study}: {', '.join(diff)}")
     left_out = (" It leaves out the topology search's PDD stage, and so the decomposition's "

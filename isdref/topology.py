@@ -84,7 +84,8 @@ def code_digest():
     (layouts, vehicles, the paper's tables), by path."""
     root = Path(__file__).resolve().parent
     h = hashlib.sha256()
-    for path in sorted(p for suffix in ("*.py", "*.toml") for p in root.rglob(suffix)):
+    for path in sorted(p for suffix in ("*.py", "*.toml") for p in root.rglob(suffix)
+                       if p.is_file()):                 # not a dangling link or a folder
         h.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
     return h.hexdigest()[:16]
 
@@ -1091,7 +1092,8 @@ def run(settings, stage="linear", scheduler=None, workers=None, store=None, prog
         with ``meets_jpass``, then stage-2 rows ranked), ``jpass`` (eq. 23's J1 bound,
         m/s^2), ``widened`` (how many), ``best`` (``{stage: row}``), ``front``, ``paper``,
         ``bounds`` (:func:`passive_limits`), ``verdict``, ``crosscheck``, ``resumed``,
-        ``evals_per_s``, ``seconds``.
+        ``evals_per_s``, ``seconds`` (per stage; ``bound`` is the wait for the passive
+        limits after the exact stage, beside which they run on Dask).
     """
     if stage not in STAGES:
         raise IsdrefError(f"stage must be one of {', '.join(STAGES)}", param="stage")

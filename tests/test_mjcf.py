@@ -263,3 +263,21 @@ def test_a_chained_model_runs_as_the_unchained_one_with_and_without_friction(mon
     scale = np.max(np.abs(plain[0]))
     assert np.max(np.abs(chained[0] - plain[0])) <= 1e-12 * scale
     assert np.max(np.abs(chained[1] - plain[1])) <= 1e-9 * scale
+
+
+def test_only_mujocos_own_compiler_warning_refuses_a_model(monkeypatch):
+    # a warning someone else raises while the model compiles (another thread, a library)
+    # is passed on, not taken for MuJoCo's
+    import warnings
+    real = mujoco.MjSpec.from_string(mjcf.generate("S0"))
+
+    class Spec:
+        nuserdata = 0
+
+        def compile(self):
+            warnings.warn("not MuJoCo's", RuntimeWarning)
+            return real.compile()
+
+    monkeypatch.setattr(mujoco.MjSpec, "from_string", staticmethod(lambda text: Spec()))
+    with pytest.warns(RuntimeWarning, match="not MuJoCo's"):
+        assert mjengine.compile_model("ignored").nq == 2

@@ -74,6 +74,13 @@ def test_the_header_says_cpu_load_and_what_the_profile_leaves_out(built, results
     assert "topology search's PDD stage" in quick and "max_elements 3 (full: 5)" in quick
     assert "inerter: frictions 5, 20, 100 N (full: 5, 10, 20, 50, 100 N)" in quick
     assert "tuned: taus 0, 15, 40 ms (full: 0, 5, 10, 15, 20, 40 ms)" in quick
+    # from a report's own results (tuples become lists in results.json), not from today's
+    # profiles: a report computed before the quick grids shrank does not claim them
+    stored = json.loads(json.dumps(report.PROFILES["quick"]))
+    assert report._profile_note("quick", stored) == quick
+    del stored["inerter"], stored["tuned"]
+    older = report._profile_note("quick", stored)
+    assert "frictions" not in older and "taus" not in older and "table2: seeds 20" in older
     assert report._profile_note("full") == ""
 
 

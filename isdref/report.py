@@ -64,8 +64,8 @@ PROFILES = {
                                top=1, budget=30, seeds=(0,), duration=5.0, band_seeds=2,
                                bound_starts=1),
               "nonlinear": dict(seeds=2, duration=4.0, warmup=1.0),
-              "inerter": dict(frictions=(5.0, 20.0, 100.0)),
-              "tuned": dict(taus=(0.0, 0.015, 0.04)),
+              "inerter": dict(frictions=nonlinear.FRICTIONS),
+              "tuned": dict(taus=nonlinear.TAUS),
               "tradeoff": dict(points=5, networks=1)},
     "quick": {"table2": dict(seeds=20, duration=100.0),
               "fig4": dict(n_cmax=21, n_cmin=11, seeds=2, duration=50.0),
@@ -2033,11 +2033,8 @@ def _profile_note(profile, settings=None):
 
 
 def _setting(name, v):
-    """A setting for the profile note: seed tuples as their count, grids (friction N, lag
-    in ms) by their values, durations in s."""
-    if name in ("frictions", "taus"):
-        scale, unit = (1.0, "N") if name == "frictions" else (1e3, "ms")
-        return f"{', '.join(_num(scale * x) for x in v)} {unit}"
+    """A setting for the profile note: seed tuples and grids as their count (their values
+    are in the provenance's settings table), durations in s."""
     if isinstance(v, (list, tuple)):
         return _num(len(v))
     text = v if isinstance(v, str) else _num(v)

@@ -72,8 +72,8 @@ def test_the_header_says_cpu_load_and_what_the_profile_leaves_out(built, results
     assert "table2: seeds 3 (full: 100), duration 10 s (full: 200 s)" in head
     quick = report._profile_note("quick")
     assert "topology search's PDD stage" in quick and "max_elements 3 (full: 5)" in quick
-    assert "inerter: frictions 5, 20, 100 N (full: 5, 10, 20, 50, 100 N)" in quick
-    assert "tuned: taus 0, 15, 40 ms (full: 0, 5, 10, 15, 20, 40 ms)" in quick
+    assert "inerter: frictions 3 (full: 5)" in quick and "tuned: taus 3 (full: 6)" in quick
+    assert "frictions" not in report._profile_note("smoke")    # seconds: every grid point
     # from a report's own results (tuples become lists in results.json), not from today's
     # profiles: a report computed before the quick grids shrank does not claim them
     stored = json.loads(json.dumps(report.PROFILES["quick"]))
